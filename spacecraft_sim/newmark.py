@@ -1,0 +1,102 @@
+"""Newmark-beta integration of index-3 constrained equations of motion (paper Sec. 5, Fig. 6).
+
+    M a + Phi_q^T lambda = Q(t, q, v),   Phi(q) = 0
+
+Per step, with q_(n+1) as the primary unknown (the paper's reduction of Eq. 43),
+
+    a = (q - q_n - h v_n) / (beta h^2) - (1 / (2 beta) - 1) a_n
+    v = v_n + h ((1 - gamma) a_n + gamma a)
+
+and Newton's method solves the residual [beta h^2 (M a + Phi_q^T lambda - Q); Phi] = 0 for
+(q, mu = beta h^2 lambda), with the iteration matrix
+
+    [[M + beta h^2 (H_lambda - Q_q) - gamma h Q_v, Phi_q^T], [Phi_q, 0]].
+
+beta = 1/4, gamma = 1/2 (trapezoidal rule: second order, no numerical damping). Like
+scipy's ``integrate._ivp`` solvers, a step reports success and a message, leaves the state
+untouched on failure, and counters are kept for free.
+
+A ``problem`` provides: ``M`` (n, n), ``n_constraints``, ``forces(t, q, v) -> (Q, Q_q, Q_v)``,
+``constraints(q) -> (Phi, Phi_q)`` and ``constraint_hessian(q, lam) -> d(Phi_q^T lam)/dq``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class StepResult:
+    success: bool
+    message: str
+    iterations: int
+
+
+class NewmarkBeta:
+    """State (t, q, v, a, lam) advanced one step at a time by :meth:`step`."""
+
+    def __init__(self, problem, t0: float, q0: np.ndarray, v0: np.ndarray, *,
+                 beta: float = 0.25, gamma: float = 0.5, tol: float = 1e-10,
+                 max_iter: int = 25):
+        self.problem = problem
+        self.beta, self.gamma, self.tol, self.max_iter = beta, gamma, tol, max_iter
+        self.t = float(t0)
+        self.q = np.array(q0, float)
+        self.v = np.array(v0, float)
+        self.n, self.m = problem.M.shape[0], problem.n_constraints
+        self.n_steps = self.n_iterations = self.n_factorizations = self.n_failed = 0
+        self.a, self.lam = self.consistent_acceleration()
+
+    def consistent_acceleration(self) -> tuple[np.ndarray, np.ndarray]:
+        """Solve [[M, Phi_q^T], [Phi_q, 0]] [a; lambda] = [Q; -(Phi_q v)_q v] at the current state."""
+        p, n, h = self.problem, self.n, 1e-7
+        Q, _, _ = p.forces(self.t, self.q, self.v)
+        _, Phi_q = p.constraints(self.q)
+        _, Phi_q_ahead = p.constraints(self.q + h * self.v)
+        gamma_c = -((Phi_q_ahead - Phi_q) / h) @ self.v
+        A = np.block([[p.M, Phi_q.T], [Phi_q, np.zeros((self.m, self.m))]])
+        sol = np.linalg.solve(A, np.concatenate([Q, gamma_c]))
+        return sol[:n], sol[n:]
+
+    def step(self, h: float) -> StepResult:
+        """One step of size h; on success the state moves to t + h."""
+        p, n, beta, gamma = self.problem, self.n, self.beta, self.gamma
+        t1 = self.t + h
+        bh2 = beta * h * h
+        base = self.q + h * self.v + h * h * (0.5 - beta) * self.a   # q at a = 0 contribution
+        v_base = self.v + h * (1.0 - gamma) * self.a
+        q = base + bh2 * self.a                                      # predictor: a_(n+1) = a_n
+        mu = bh2 * self.lam
+        for it in range(1, self.max_iter + 1):
+            a = (q - base) / bh2
+            v = v_base + gamma * h * a
+            Q, Q_q, Q_v = p.forces(t1, q, v)
+            Phi, Phi_q = p.constraints(q)
+            lam = mu / bh2
+            r = np.concatenate([bh2 * (p.M @ a - Q) + Phi_q.T @ mu, Phi])
+            K = p.M + bh2 * (p.constraint_hessian(q, lam) - Q_q) - gamma * h * Q_v
+            J = np.block([[K, Phi_q.T], [Phi_q, np.zeros((self.m, self.m))]])
+            try:
+                dx = np.linalg.solve(J, -r)
+            except np.linalg.LinAlgError:
+                return self._fail(it, f'singular iteration matrix at t = {t1:.6g} s')
+            self.n_factorizations += 1
+            q = q + dx[:n]
+            mu = mu + dx[n:]
+            if not np.all(np.isfinite(dx)):
+                return self._fail(it, f'non-finite Newton update at t = {t1:.6g} s')
+            if np.max(np.abs(dx[:n])) <= self.tol * (1.0 + np.max(np.abs(q))):
+                a = (q - base) / bh2
+                self.t, self.q, self.v, self.a = t1, q, v_base + gamma * h * a, a
+                self.lam = mu / bh2
+                self.n_steps += 1
+                self.n_iterations += it
+                return StepResult(True, 'converged', it)
+        return self._fail(self.max_iter, f'Newton did not converge in {self.max_iter} '
+                          f'iterations at t = {t1:.6g} s (h = {h:.3g} s)')
+
+    def _fail(self, iterations: int, message: str) -> StepResult:
+        self.n_failed += 1
+        self.n_iterations += iterations
+        return StepResult(False, message, iterations)

@@ -1,0 +1,169 @@
+"""The one parameter schema of the simulator: every key with its type, unit, default and range.
+
+The offline command, the ROS 2 simulator node and the tests all read scenarios through
+this table, so a key means the same thing everywhere. Keys are flat and dotted, exactly as
+ROS 2 names the parameters of a nested ``ros__parameters`` YAML block
+(``panels: {model: flexible}`` is the parameter ``panels.model``).
+
+Per-joint keys are written ``joint_<k>.<name>`` for k = 1 .. panels.count; the schema holds
+them once, as templates ``joint_{k}.<name>``. Defaults are the reference scenario of
+``shared/model-spec.md``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Param:
+    """One configuration key: type, unit, default, allowed range and meaning."""
+
+    name: str
+    type: type
+    default: Any
+    unit: str
+    description: str
+    low: float | None = None        # allowed range (numbers)
+    high: float | None = None
+    low_open: bool = False          # True: low itself is not allowed
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+    runtime: bool = False           # may change while the node runs
+    node_only: bool = False         # meaningful to the ROS node only
+
+    def range_text(self) -> str:
+        """Human-readable allowed range, as quoted in error messages and the README."""
+        if self.choices:
+            return 'one of ' + ', '.join(repr(c) for c in self.choices)
+        if self.type is bool:
+            return 'true or false'
+        if self.low is None and self.high is None:
+            return 'any finite number' if self.type in (int, float) else 'any string'
+        lo = '-inf' if self.low is None else f'{self.low:g}'
+        hi = 'inf' if self.high is None else f'{self.high:g}'
+        left = '(' if self.low_open or self.low is None else '['
+        right = ')' if self.high_open or self.high is None else ']'
+        return f'{left}{lo}, {hi}{right}'
+
+
+PI = math.pi
+
+
+def _p(name, type_, default, unit, description, low=None, high=None, **kw) -> Param:
+    return Param(name, type_, default, unit, description, low, high, **kw)
+
+
+MATERIALS = ('steel', 'brass', 'aluminium')
+
+PARAMS: tuple[Param, ...] = (
+    # --- integration -------------------------------------------------------------------
+    _p('dt', float, 2e-4, 's', 'Newmark-beta time step (upper bound when contact refines it)',
+       0.0, 0.01, low_open=True),
+    _p('duration', float, 24.0, 's', 'simulated span of an offline run', 0.0, 1e6, low_open=True),
+    _p('output_period', float, 0.01, 's', 'sampling period of offline output rows',
+       0.0, 10.0, low_open=True),
+    _p('solver.tolerance', float, 1e-10, 'm', 'Newton convergence bound on the position update',
+       0.0, 1e-3, low_open=True),
+    _p('solver.max_iterations', int, 25, '-', 'Newton iterations per step before the step is cut',
+       2, 200),
+    # --- hub ---------------------------------------------------------------------------
+    _p('hub.mass', float, 1500.0, 'kg', 'hub mass', 0.0, 1e7, low_open=True),
+    _p('hub.inertia', float, 250.0, 'kg m^2', 'hub moment of inertia about its centre',
+       0.0, 1e9, low_open=True),
+    _p('hub.size', float, 1.0, 'm', 'side of the square hub; hinge 1 at hub-frame (size/2, size/2)',
+       0.0, 100.0, low_open=True),
+    _p('hub.x', float, 0.5, 'm', 'initial hub centre x', -1e6, 1e6),
+    _p('hub.y', float, 0.0, 'm', 'initial hub centre y', -1e6, 1e6),
+    _p('hub.yaw', float, 0.0, 'rad', 'initial hub yaw psi', -PI, PI),
+    # --- panels ------------------------------------------------------------------------
+    _p('panels.count', int, 2, '-', 'number of panels in the chain', 1, 16),
+    _p('panels.model', str, 'rigid', '-', 'panel model: rigid (NCF) or flexible (ANCF)',
+       choices=('rigid', 'flexible')),
+    _p('panels.elements', int, 6, '-', 'ANCF elements per flexible panel', 1, 200),
+    _p('panels.length', float, 1.5, 'm', 'panel length along the beam axis', 0.0, 100.0,
+       low_open=True),
+    _p('panels.width', float, 1.0, 'm', 'panel width (out of plane)', 0.0, 100.0, low_open=True),
+    _p('panels.thickness', float, 0.02, 'm', 'panel thickness (in plane, bending direction)',
+       0.0, 1.0, low_open=True),
+    _p('panels.density', float, 200.0, 'kg/m^3', 'panel density', 0.0, 1e5, low_open=True),
+    _p('panels.youngs_modulus', float, 280e6, 'Pa', "panel Young's modulus", 0.0, 1e13,
+       low_open=True),
+    _p('panels.damping', float, 0.0, 's', 'stiffness-proportional structural damping of flexible panels',
+       0.0, 1.0),
+    # --- torsion springs, cable loop ---------------------------------------------------
+    _p('spring.stiffness_1', float, 0.1, 'N m/rad', 'torsion spring of joint 1', 0.0, 1e6),
+    _p('spring.preload_angle_1', float, 0.75 * PI, 'rad', 'free angle of the joint-1 spring',
+       -4 * PI, 4 * PI),
+    _p('spring.stiffness', float, 0.075, 'N m/rad', 'torsion spring of joints k >= 2', 0.0, 1e6),
+    _p('spring.preload_angle', float, 1.25 * PI, 'rad', 'free angle of the joint k >= 2 springs',
+       -4 * PI, 4 * PI),
+    _p('ccl.stiffness', float, 10.0, 'N m/rad', 'closed cable loop stiffness K_c', 0.0, 1e6),
+    # --- latches (Eqs. 5-7) ------------------------------------------------------------
+    _p('latch.angle_1', float, PI / 2, 'rad', 'latch angle of joint 1', 0.05, PI),
+    _p('latch.angle', float, PI, 'rad', 'latch angle of joints k >= 2', 0.05, 2 * PI),
+    _p('latch.stiffness', float, 5e5, 'N m/rad^e', 'BISTOP stiffness K_bs', 0.0, 1e12, low_open=True),
+    _p('latch.exponent', float, 1.5, '-', 'BISTOP exponent e', 1.0, 3.0),
+    _p('latch.damping', float, 50.0, 'N m s/rad', 'BISTOP maximum damping C_max', 0.0, 1e9),
+    _p('latch.depth', float, 0.001, 'rad', 'BISTOP damping ramp depth d', 0.0, 0.1, low_open=True),
+    _p('latch.gap', float, 0.001, 'rad', 'half-width of the free band of the stop about the latch angle',
+       0.0, 0.1),
+    # --- joints (templates; k = 1 .. panels.count) -------------------------------------
+    _p('joint_{k}.model', str, 'ideal', '-', 'revolute joint: ideal or clearance',
+       choices=('ideal', 'clearance')),
+    _p('joint_{k}.clearance', float, 2e-4, 'm', 'radial clearance c = R_b - R_j', 0.0, 0.01,
+       low_open=True),
+    _p('joint_{k}.journal_radius', float, 0.01, 'm', 'journal radius R_j', 0.0, 1.0, low_open=True),
+    _p('joint_{k}.journal_material', str, 'steel', '-', 'journal material', choices=MATERIALS),
+    _p('joint_{k}.bearing_material', str, 'brass', '-', 'bearing material', choices=MATERIALS),
+    _p('joint_{k}.contact_stiffness', float, 0.0, 'N/m^1.5',
+       'contact stiffness K; 0 = from the materials by Eq. 41', 0.0, 1e14),
+    _p('joint_{k}.restitution', float, 0.9, '-', 'coefficient of restitution C_e', 0.0, 1.0,
+       low_open=True),
+    _p('joint_{k}.friction', float, 0.01, '-', 'Coulomb friction coefficient c_f', 0.0, 1.0),
+    _p('joint_{k}.v0', float, 1e-4, 'm/s', 'friction ramp start v_0 (no friction below)', 0.0, 1.0),
+    _p('joint_{k}.v1', float, 1e-3, 'm/s', 'friction ramp end v_1 (full friction above)', 0.0, 1.0,
+       low_open=True),
+    # --- control (Sec. 6) --------------------------------------------------------------
+    _p('control.mode', str, 'none', '-', 'in-model control of offline runs: none or pd',
+       choices=('none', 'pd')),
+    _p('control.kp', float, 1000.0, 'N m/rad', 'PD proportional gain K_p', 0.0, 1e9),
+    _p('control.kd', float, 200.0, 'N m s/rad', 'PD derivative gain K_d', 0.0, 1e9),
+    _p('control.yaw_ref', float, 0.0, 'rad', 'yaw reference psi_ref', -PI, PI),
+    # --- ROS node ----------------------------------------------------------------------
+    _p('real_time_factor', float, 1.0, '-', 'pacing: simulated s per wall s; 0 = as fast as possible',
+       0.0, 1000.0, runtime=True, node_only=True),
+    _p('publish_rate', float, 100.0, 'Hz', 'rate of odometry, joint states and wrenches',
+       0.0, 1000.0, low_open=True, runtime=True, node_only=True),
+    _p('marker_rate', float, 10.0, 'Hz', 'rate of the panel MarkerArray', 0.0, 100.0,
+       low_open=True, node_only=True),
+    _p('pause', bool, False, '-', 'hold the simulation', runtime=True, node_only=True),
+    _p('lockstep', bool, False, '-', 'advance one control period only after its command arrived',
+       node_only=True),
+    _p('control_period', float, 0.01, 's', 'control period in lockstep mode', 0.0, 10.0,
+       low_open=True, node_only=True),
+    _p('command_timeout', float, 0.5, 's', 'age after which a torque command falls back to zero',
+       0.0, 1e6, low_open=True, node_only=True),
+    _p('max_command_torque', float, 1e4, 'N m', 'torque commands beyond this are rejected',
+       0.0, 1e9, low_open=True, node_only=True),
+    _p('scenario', str, 'custom', '-', 'scenario name (bag names, logs)', node_only=True),
+)
+
+JOINT_PREFIX = 'joint_{k}.'
+BY_NAME: dict[str, Param] = {p.name: p for p in PARAMS}
+
+
+def joint_key(k: int, name: str) -> str:
+    """Concrete key of joint k (1-based): joint_key(2, 'model') == 'joint_2.model'."""
+    return f'joint_{k}.{name}'
+
+
+def template_of(key: str) -> Param | None:
+    """The schema entry of a concrete key (joint keys map to their template), or None."""
+    if key in BY_NAME:
+        return BY_NAME[key]
+    head, dot, tail = key.partition('.')
+    if dot and head.startswith('joint_') and head[6:].isdigit():
+        return BY_NAME.get(JOINT_PREFIX + tail)
+    return None
