@@ -21,10 +21,7 @@ from . import ncf
 from .angles import AngleMap
 from .config import Config
 
-try:  # flexible panels are optional at import time only for the tests of the rigid core
-    from .ancf import AncfBeam
-except ImportError:  # pragma: no cover
-    AncfBeam = None
+from .ancf import AncfBeam
 
 
 @dataclass
@@ -167,6 +164,11 @@ class Chain:
         self.rig_i = np.array([r[0] for r in rows], int).reshape(-1, 2)
         self.rig_j = np.array([r[1] for r in rows], int).reshape(-1, 2)
         self.rig_l2 = np.array([r[2] ** 2 for r in rows])
+        pattern = np.zeros((len(rows), self.n, self.n))
+        for r, (i, j) in enumerate(zip(self.rig_i, self.rig_j)):
+            pattern[r][i, i] = pattern[r][j, j] = 2.0
+            pattern[r][i, j] = pattern[r][j, i] = -2.0
+        self._rig_pattern = pattern.reshape(len(rows), -1)
 
     def _build_joint_rows(self) -> None:
         B = np.zeros((2 * len(self.ideal_joints), self.n))
@@ -188,15 +190,10 @@ class Chain:
         return np.concatenate([phi_r, self.B @ q]), np.vstack([Jr, self.B])
 
     def constraint_hessian(self, lam: np.ndarray) -> np.ndarray:
-        """d (Phi_q^T lambda) / dq: 2 lambda_r [[I, -I], [-I, I]] per rigidity row."""
-        H = np.zeros((self.n, self.n))
-        for r, l in enumerate(lam[:len(self.rig_l2)]):
-            i, j = self.rig_i[r], self.rig_j[r]
-            H[i, i] += 2 * l
-            H[j, j] += 2 * l
-            H[i, j] -= 2 * l
-            H[j, i] -= 2 * l
-        return H
+        """d (Phi_q^T lambda) / dq = sum_r lambda_r P_r, P_r = 2 [[I, -I], [-I, I]] on row r's
+        points (the joint rows are linear and add nothing)."""
+        n_r = len(self.rig_l2)
+        return (lam[:n_r] @ self._rig_pattern).reshape(self.n, self.n)
 
     # --- momentum and geometry ------------------------------------------------------------
     def linear_momentum(self, v: np.ndarray) -> np.ndarray:
@@ -224,5 +221,7 @@ class Chain:
             if b.beam is None:
                 lines.append(qb.reshape(2, 2))
             else:
-                lines.append(b.beam.centreline(qb, points_per_element))
+                xi = np.linspace(0.0, 1.0, points_per_element + 1)[:-1]
+                inner = b.beam.positions(qb, xi).reshape(-1, 2)
+                lines.append(np.vstack([inner, qb[-4:-2]]))
         return lines

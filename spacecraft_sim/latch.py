@@ -59,6 +59,9 @@ class Latches:
 
     def torque(self, theta, theta_dot):
         """T_lock per joint and its diagonal derivatives d/dtheta, d/dtheta_dot."""
+        if not self.engaged.any():
+            zero = np.zeros_like(self.angle)
+            return zero, zero, zero
         theta_l = self.angle
         w, dw = step(theta, theta_l - self.ramp_start, 0.0, theta_l - self.ramp_end, 1.0)
         b, db, dbv = bistop(theta, theta_dot, theta_l - self.gap, theta_l + self.gap,

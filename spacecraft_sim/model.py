@@ -98,7 +98,7 @@ class SpacecraftModel:
         Dh = self.chain.D_hub
         d = (Dh @ q)[None, :]
         g = angle_gradient(d)[0] @ Dh
-        tau_h, dpsi, dpsidot = self.hub_torque(self.yaw(q), g @ v)
+        tau_h, dpsi, dpsidot = self.hub_torque(self.yaw(q) if self.hub_torque.pd else 0.0, g @ v)
         if tau_h or dpsi or dpsidot:
             Q += tau_h * g
             Kq += dpsi * np.outer(g, g) + tau_h * (Dh.T @ angle_hessian(d)[0] @ Dh)
@@ -107,8 +107,10 @@ class SpacecraftModel:
             Q[sl] -= beam.elastic_force(q[sl])
             Kq[sl, sl] -= beam.stiffness(q[sl])
             if beam.damping:
-                Q[sl] -= beam.damping_force(v[sl])
-                Cv[sl, sl] -= beam.damping_matrix
+                d_q, d_v = beam.damping_jacobians(q[sl], v[sl])
+                Q[sl] -= beam.damping_force(q[sl], v[sl])
+                Kq[sl, sl] -= d_q
+                Cv[sl, sl] -= d_v
         for c in self.contacts:
             c.add_forces(q, v, Q, Kq, Cv)
         return Q, Kq, Cv

@@ -47,6 +47,7 @@ class NewmarkBeta:
         self.n, self.m = problem.M.shape[0], problem.n_constraints
         self.n_steps = self.n_iterations = self.n_factorizations = self.n_failed = 0
         self.a, self.lam = self.consistent_acceleration()
+        self._J = np.zeros((self.n + self.m, self.n + self.m))     # iteration matrix buffer
 
     def consistent_acceleration(self) -> tuple[np.ndarray, np.ndarray]:
         """Solve [[M, Phi_q^T], [Phi_q, 0]] [a; lambda] = [Q; -(Phi_q v)_q v] at the current state."""
@@ -75,8 +76,10 @@ class NewmarkBeta:
             Phi, Phi_q = p.constraints(q)
             lam = mu / bh2
             r = np.concatenate([bh2 * (p.M @ a - Q) + Phi_q.T @ mu, Phi])
-            K = p.M + bh2 * (p.constraint_hessian(q, lam) - Q_q) - gamma * h * Q_v
-            J = np.block([[K, Phi_q.T], [Phi_q, np.zeros((self.m, self.m))]])
+            J = self._J
+            J[:n, :n] = p.M + bh2 * (p.constraint_hessian(q, lam) - Q_q) - gamma * h * Q_v
+            J[:n, n:] = Phi_q.T
+            J[n:, :n] = Phi_q
             try:
                 dx = np.linalg.solve(J, -r)
             except np.linalg.LinAlgError:

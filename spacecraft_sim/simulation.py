@@ -146,7 +146,10 @@ class Simulation:
         yaw_rate = float((d[0] * d_dot[1] - d[1] * d_dot[0]) / (d @ d))
         yaw = m.yaw(q)
         control, _, _ = m.hub_torque(yaw, yaw_rate)
-        hub_force, hub_torque = m.hub_loads(q, v, s.lam)
+        # The trapezoidal rule leaves lambda oscillating step to step on index-3 problems;
+        # the reactions reported are those of the consistent (index-1) solve at this state.
+        _, lam = s.consistent_acceleration()
+        hub_force, hub_torque = m.hub_loads(q, v, lam)
         n_j = self.cfg.n_panels
         contact = np.zeros((n_j, 2))
         friction = np.zeros(n_j)

@@ -1,0 +1,88 @@
+"""The offline command: ``python -m spacecraft_sim <subcommand>``.
+
+* ``simulate --config FILE --duration S --csv OUT [--sample S] [--control pd] [--set k=v ...]``
+  runs the model (no ROS) and writes the contract CSV (``simulation.CSV_COLUMNS``), then
+  prints a one-line summary. Configuration errors exit 2 with a message naming the key;
+  a solver failure exits 1 with the time and reason, keeping the CSV rows written so far.
+* ``recover BAG_DIR``: rebuild a readable bag after a crash (``bag.recover``).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+
+from .config import ConfigError, load_config, parse_override
+from .progress import Progress
+from .simulation import CSV_COLUMNS, SolverError, run
+
+
+def _fmt_latch(times) -> str:
+    return ', '.join('never' if math.isnan(t) else f'{t:.4f} s' for t in times)
+
+
+def cmd_simulate(args) -> int:
+    try:
+        overrides = dict(parse_override(s) for s in args.set)
+        if args.control:
+            overrides['control.mode'] = args.control
+        if args.duration is not None:
+            overrides['duration'] = args.duration
+        if args.sample is not None:
+            overrides['output_period'] = args.sample
+        cfg = load_config(args.config, overrides)
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    duration, sample = cfg['duration'], cfg['output_period']
+    progress = Progress('simulate', duration) if not args.quiet else None
+    with open(args.csv, 'w', newline='') as fh:
+        writer = csv.writer(fh)
+        writer.writerow(CSV_COLUMNS)
+
+        def on_row(row):
+            writer.writerow([f'{x:.10g}' for x in row])
+        try:
+            summary = run(cfg, duration, sample, on_row=on_row, progress=progress)
+        except SolverError as exc:
+            fh.flush()
+            print(f'error: {exc} (CSV kept up to t = {exc.t:.6f} s in {args.csv})',
+                  file=sys.stderr)
+            return 1
+    s = summary['stats']
+    print(f"latch times: {_fmt_latch(summary['latch_times'])}; final x = {summary['x']:.6f} m, "
+          f"y = {summary['y']:.6f} m, yaw = {summary['yaw']:.6f} rad; wall {summary['wall']:.2f} s, "
+          f"real-time factor {summary['rtf']:.3f} ({s['steps']} steps, "
+          f"{s['newton_iterations'] / max(s['steps'], 1):.2f} Newton iterations/step)")
+    return 0
+
+
+def cmd_recover(args) -> int:
+    from .bag import recover_main
+    return recover_main(args.rest)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog='python -m spacecraft_sim',
+                                description='Spacecraft solar-array deployment simulator (offline).')
+    sub = p.add_subparsers(dest='command', required=True)
+    s = sub.add_parser('simulate', help='run a scenario and write a CSV time history')
+    s.add_argument('--config', required=True, help='scenario parameter file (config/*.yaml)')
+    s.add_argument('--duration', type=float, help='simulated seconds (default: the config, 24)')
+    s.add_argument('--csv', required=True, help='output CSV path')
+    s.add_argument('--sample', type=float, help='output sampling period in s (default 0.01)')
+    s.add_argument('--control', choices=('pd', 'none'), help='close the loop with the PD law')
+    s.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                   help='override a configuration key (repeatable)')
+    s.add_argument('--quiet', action='store_true', help='no progress output')
+    s.set_defaults(func=cmd_simulate)
+    r = sub.add_parser('recover', help='rebuild a readable bag after a crash')
+    r.add_argument('rest', nargs=argparse.REMAINDER)
+    r.set_defaults(func=cmd_recover)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
