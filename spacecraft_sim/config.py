@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,20 @@ import yaml
 from .schema import BY_NAME, JOINT_PREFIX, PARAMS, Param, joint_key, template_of
 
 NODE_NAMES = ('simulator', '/simulator', '/**')
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML 1.1 reads '1e-4' as a string; ROS 2's parameter parser reads it as a double."""
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$'),
+    list('-+0123456789'))
+
+
+def _yaml(text: str):
+    return yaml.load(text, Loader=_Loader)
 
 
 class ConfigError(ValueError):
@@ -63,7 +78,7 @@ def read_parameter_file(path: str | Path) -> dict[str, Any]:
     """The flat parameters of the simulator node in a ROS 2 parameter YAML file."""
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = _yaml(path.read_text())
     except OSError as exc:
         raise ConfigError(f'cannot read configuration file {str(path)!r}: {exc.strerror}') from None
     except yaml.YAMLError as exc:
@@ -88,7 +103,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     if not eq or not key.strip():
         raise ConfigError(f'override {text!r} must have the form key=value')
     try:
-        value = yaml.safe_load(raw) if raw.strip() else raw
+        value = _yaml(raw) if raw.strip() else raw
     except yaml.YAMLError:
         value = raw
     return key.strip(), value

@@ -65,19 +65,21 @@ class NewmarkBeta:
         p, n, beta, gamma = self.problem, self.n, self.beta, self.gamma
         t1 = self.t + h
         bh2 = beta * h * h
-        base = self.q + h * self.v + h * h * (0.5 - beta) * self.a   # q at a = 0 contribution
+        # Unknown: the increment dq = q_(n+1) - q_n (small), so that the acceleration
+        # (dq - h v_n - h^2 (1/2 - beta) a_n) / (beta h^2) loses no digits to |q| ~ 1 m.
+        base = h * self.v + h * h * (0.5 - beta) * self.a
         v_base = self.v + h * (1.0 - gamma) * self.a
-        q = base + bh2 * self.a                                      # predictor: a_(n+1) = a_n
+        dq = base + bh2 * self.a                                     # predictor: a_(n+1) = a_n
         mu = bh2 * self.lam
+        J = self._J
         for it in range(1, self.max_iter + 1):
-            a = (q - base) / bh2
+            q = self.q + dq
+            a = (dq - base) / bh2
             v = v_base + gamma * h * a
             Q, Q_q, Q_v = p.forces(t1, q, v)
             Phi, Phi_q = p.constraints(q)
-            lam = mu / bh2
             r = np.concatenate([bh2 * (p.M @ a - Q) + Phi_q.T @ mu, Phi])
-            J = self._J
-            J[:n, :n] = p.M + bh2 * (p.constraint_hessian(q, lam) - Q_q) - gamma * h * Q_v
+            J[:n, :n] = p.M + bh2 * (p.constraint_hessian(q, mu / bh2) - Q_q) - gamma * h * Q_v
             J[:n, n:] = Phi_q.T
             J[n:, :n] = Phi_q
             try:
@@ -85,13 +87,13 @@ class NewmarkBeta:
             except np.linalg.LinAlgError:
                 return self._fail(it, f'singular iteration matrix at t = {t1:.6g} s')
             self.n_factorizations += 1
-            q = q + dx[:n]
-            mu = mu + dx[n:]
             if not np.all(np.isfinite(dx)):
                 return self._fail(it, f'non-finite Newton update at t = {t1:.6g} s')
-            if np.max(np.abs(dx[:n])) <= self.tol * (1.0 + np.max(np.abs(q))):
-                a = (q - base) / bh2
-                self.t, self.q, self.v, self.a = t1, q, v_base + gamma * h * a, a
+            dq = dq + dx[:n]
+            mu = mu + dx[n:]
+            if np.max(np.abs(dx[:n])) <= self.tol * (1.0 + np.max(np.abs(self.q))):
+                a = (dq - base) / bh2
+                self.t, self.q, self.v, self.a = t1, self.q + dq, v_base + gamma * h * a, a
                 self.lam = mu / bh2
                 self.n_steps += 1
                 self.n_iterations += it

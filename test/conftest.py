@@ -1,0 +1,36 @@
+"""Shared test setup: the repository root on sys.path (tests run from the source tree)."""
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+import functools  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+
+@functools.lru_cache(maxsize=None)
+def rigid_history(dt: float, control: str, duration: float, sample: float = 0.01) -> dict:
+    """One NCF/Newmark run of rigid_ideal, sampled; cached for the whole test session."""
+    from spacecraft_sim.config import load_config
+    from spacecraft_sim.simulation import Simulation
+    cfg = load_config('config/rigid_ideal.yaml', {'dt': dt, 'control.mode': control})
+    sim = Simulation(cfg)
+    chain = sim.model.chain
+    rows = []
+    n = int(round(duration / sample))
+    for i in range(n + 1):
+        sim.advance(i * sample)
+        o = sim.outputs()
+        q, v = sim.solver.q, sim.solver.v
+        p = chain.linear_momentum(v)
+        rows.append([o.t, o.x, o.y, o.yaw, o.theta[0], o.theta[1], p[0], p[1],
+                     chain.angular_momentum(q, v), o.energy, sim.constraint_violation()])
+    a = np.array(rows)
+    keys = ['t', 'x', 'y', 'yaw', 'theta1', 'theta2', 'px', 'py', 'L', 'E', 'violation']
+    out = {k: a[:, i] for i, k in enumerate(keys)}
+    out['latch_times'] = sim.latch_times.copy()
+    out['stats'] = sim.stats()
+    return out
