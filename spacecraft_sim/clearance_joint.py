@@ -33,10 +33,17 @@ import math
 
 import numpy as np
 
-from .angles import angle_gradient, angle_hessian
 from .clearance import ClearanceParams, ContactState, contact_force, contact_jacobian
 
 ONSET_RULE = 'interpolate'
+
+
+def _hessian(d) -> np.ndarray:
+    """d^2 alpha / d d^2 of one direction (as angles.angle_hessian, without the batching)."""
+    dx, dy = float(d[0]), float(d[1])
+    r4 = (dx * dx + dy * dy) ** 2
+    diag, off = 2.0 * dx * dy / r4, (dy * dy - dx * dx) / r4
+    return np.array([[diag, off], [off, -diag]])
 
 
 class _PortMap:
@@ -52,7 +59,8 @@ class _PortMap:
 
     def kinematics(self, q_loc, v_loc):
         d, dd = self.D @ q_loc, self.D @ v_loc
-        g = angle_gradient(d[None, :])[0]
+        r2 = d[0] * d[0] + d[1] * d[1]
+        g = np.array([-d[1] / r2, d[0] / r2])              # angles.angle_gradient
         return q_loc[self.pos_loc], v_loc[self.pos_loc], d, dd, g, float(g @ dd)
 
 
@@ -141,8 +149,7 @@ class ClearanceJoint:
         Zq[[2, 3], self.j.pos_loc] = 1.0
         Zv[[4, 5], self.b.pos_loc] = 1.0
         Zv[[6, 7], self.j.pos_loc] = 1.0
-        Hb = angle_hessian(db[None, :])[0]
-        Hj = angle_hessian(dj[None, :])[0]
+        Hb, Hj = _hessian(db), _hessian(dj)
         Zq[8] = (Hb @ ddb) @ self.b.D
         Zq[9] = (Hj @ ddj) @ self.j.D
         Zv[8] = gb @ self.b.D

@@ -68,6 +68,14 @@ PARAMS: tuple[Param, ...] = (
        0.0, 1e-3, low_open=True),
     _p('solver.max_iterations', int, 25, '-', 'Newton iterations per step before the step is cut',
        2, 200),
+    _p('solver.step_control', str, 'auto', '-',
+       'step control: error (local Newmark error on clearance joints), fixed (dt), '
+       'auto (error if any joint is a clearance joint)', choices=('auto', 'error', 'fixed')),
+    _p('solver.error_tolerance', float, 1e-9, 'm',
+       'local error bound of the step control, on the clearance-joint eccentricities',
+       0.0, 1e-3, low_open=True),
+    _p('solver.min_step', float, 1e-8, 's', 'smallest step of the step control', 0.0, 0.01,
+       low_open=True),
     # --- hub ---------------------------------------------------------------------------
     _p('hub.mass', float, 1500.0, 'kg', 'hub mass', 0.0, 1e7, low_open=True),
     _p('hub.inertia', float, 250.0, 'kg m^2', 'hub moment of inertia about its centre',

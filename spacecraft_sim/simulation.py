@@ -16,6 +16,7 @@ import numpy as np
 from .config import Config
 from .model import SpacecraftModel
 from .newmark import NewmarkBeta
+from .stepping import make_stepper
 
 MAX_HALVINGS = 6
 
@@ -72,6 +73,7 @@ class Simulation:
         self.last_step_wall = 0.0
         self.wall_time = 0.0
         self.peak_contact_force = np.zeros(cfg.n_panels)
+        self.stepper = make_stepper(cfg, m)
 
     @property
     def t(self) -> float:
@@ -86,6 +88,8 @@ class Simulation:
 
         A remainder below 1e-6 dt (round-off of the time sum) is absorbed by snapping the
         clock: a step that short would divide by beta h^2 ~ 1e-23 in the acceleration."""
+        if self.stepper is not None:
+            return self.stepper.advance(self, t_target)
         dt = self.cfg['dt']
         remaining = t_target - self.t
         if remaining <= 1e-6 * dt:
@@ -103,8 +107,9 @@ class Simulation:
         theta_before = m.theta_ref.copy()
         t0 = time.perf_counter()
         for _ in range(MAX_HALVINGS + 1):
-            result = s.step(h)
+            result = s.step(h) if self.stepper is None else self.stepper.step(s, h)
             if result.success:
+                h = getattr(result, 'h', h)
                 break
             h /= 2.0
         else:

@@ -1,0 +1,34 @@
+# Reference scenario rigid_clearance (shared/model-spec.md): rigid NCF panels, both joints
+# revolute clearance joints, radial clearance 0.2 mm (R_j = 10.0 mm, R_b = 10.2 mm), steel
+# journal in brass bearing (K from Eq. 41 = 7.43e10 N/m^1.5), C_e = 0.9, c_f = 0.01.
+# dt is the largest step; the error-controlled stepping (solver.step_control) refines it
+# through impacts.
+simulator:
+  ros__parameters:
+    scenario: rigid_clearance
+    dt: 0.0002
+    panels:
+      count: 2
+      model: rigid
+    joint_1:
+      model: clearance
+      clearance: 0.0002
+      journal_radius: 0.01
+      journal_material: steel
+      bearing_material: brass
+      contact_stiffness: 0.0
+      restitution: 0.9
+      friction: 0.01
+      v0: 0.0001
+      v1: 0.001
+    joint_2:
+      model: clearance
+      clearance: 0.0002
+      journal_radius: 0.01
+      journal_material: steel
+      bearing_material: brass
+      contact_stiffness: 0.0
+      restitution: 0.9
+      friction: 0.01
+      v0: 0.0001
+      v1: 0.001

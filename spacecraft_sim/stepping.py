@@ -1,0 +1,99 @@
+"""Step-size control through clearance-joint impacts (issue 4).
+
+Contact at K ~ 1e11 N/m^1.5 lasts a fraction of a millisecond, about one paper step
+(2e-4 s), and the journal chatters in its 0.2 mm clearance; a fixed step resolves neither
+the impacts nor the instants of contact onset.  Strategy: adaptive Newmark with a local
+error estimate, measured where the stiffness is.
+
+* Estimate (Zienkiewicz & Xie 1991): the Newmark displacement update with beta = 1/4 has
+  the local truncation error  e = (beta - 1/6) h^2 (a_(n+1) - a_n) = h^2 (a_(n+1) - a_n) / 12,
+  a by-product of every step.  It is measured on the eccentricity d = r_journal - r_bearing
+  of every clearance joint (the contact's only geometric input): err = max_k |S_k e|_2.
+  Smooth phases (free flight in the clearance, light sustained contact) give tiny
+  estimates and run at dt; impacts and onsets give large ones and the step shrinks.
+* Control: accept if err <= tol (``solver.error_tolerance``, metres); otherwise restore the
+  solver state and retry.  Next step h * clip(0.9 (tol/err)^(1/3), 0.2, 2), never above
+  ``dt`` nor below ``solver.min_step`` (a step at the minimum is accepted regardless).
+  Nothing of the model changes on a rejected try (``model.accept`` runs after acceptance
+  only), so a retry is exact.
+* A Newton failure still halves the step (``Simulation._step``); an output time is landed
+  on exactly by shortening the last step (split in two if the remainder is below 2 h).
+
+``solver.step_control``: 'auto' (error control when any joint is a clearance joint, the
+fixed-dt stepping of ``Simulation.advance`` otherwise), 'error', or 'fixed'.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+GROW, SHRINK, SAFETY = 2.0, 0.2, 0.9
+
+
+class ErrorControlledStepper:
+    """Local-error step control; plugged into Simulation.advance/_step."""
+
+    def __init__(self, model, h_max: float, tol: float, h_min: float):
+        self.h_max, self.tol, self.h_min = float(h_max), float(tol), float(min(h_min, h_max))
+        self.h_next = self.h_max
+        self.n_rejected = 0
+        self.h_smallest = self.h_max
+        rows = []
+        for c in model.contacts:
+            S = np.zeros((2, model.n))
+            S[:, c.idx] = c.S_rel
+            rows.append(S)
+        self.S = np.vstack(rows) if rows else np.zeros((0, model.n))
+
+    def error(self, a0: np.ndarray, a1: np.ndarray, h: float) -> float:
+        e = (self.S @ (a1 - a0)).reshape(-1, 2) * (h * h / 12.0)
+        return float(np.max(np.hypot(e[:, 0], e[:, 1]))) if len(e) else 0.0
+
+    def step(self, solver, h: float):
+        """Try h, shrinking on a too large error estimate; the result carries the h taken."""
+        while True:
+            snap = (solver.t, solver.q, solver.v, solver.a, solver.lam)
+            result = solver.step(h)
+            if not result.success:
+                return result
+            err = self.error(snap[3], solver.a, h)
+            ratio = SAFETY * (self.tol / err) ** (1.0 / 3.0) if err > 0.0 else GROW
+            if err <= self.tol or h <= self.h_min * (1.0 + 1e-9):
+                self._propose = min(self.h_max, max(self.h_min, h * min(GROW, max(SHRINK, ratio))))
+                self.h_smallest = min(self.h_smallest, h)
+                result.h = h
+                return result
+            solver.t, solver.q, solver.v, solver.a, solver.lam = snap
+            solver.n_steps -= 1
+            self.n_rejected += 1
+            h = max(self.h_min, h * max(SHRINK, min(ratio, 0.9)))
+
+    def advance(self, sim, t_target: float) -> None:
+        """Step sim until t_target with controlled steps; lands on t_target exactly."""
+        eps = 1e-6 * self.h_max
+        while t_target - sim.t > eps:
+            rem = t_target - sim.t
+            h = min(self.h_next, self.h_max)
+            truncated = rem < h * (1.0 + 1e-9) or rem < 2.0 * h
+            if rem < h * (1.0 + 1e-9):
+                h = rem
+            elif rem < 2.0 * h:
+                h = 0.5 * rem
+            self._propose = None
+            sim._step(h)
+            if self._propose is not None:
+                # a step shortened to land on t_target does not shrink the proposal
+                self.h_next = max(self._propose, self.h_next) if truncated else self._propose
+        sim.solver.t = t_target
+
+    def stats(self) -> dict:
+        return {'rejected_steps': self.n_rejected, 'smallest_step': self.h_smallest,
+                'next_step': self.h_next}
+
+
+def make_stepper(cfg, model):
+    """The configured stepper, or None for the plain fixed-dt stepping."""
+    mode = cfg['solver.step_control']
+    if mode == 'fixed' or (mode == 'auto' and not model.contacts):
+        return None
+    return ErrorControlledStepper(model, cfg['dt'], cfg['solver.error_tolerance'],
+                                  cfg['solver.min_step'])
