@@ -1,0 +1,427 @@
+"""ROS 2 node 'simulator': the spacecraft model paced to the wall clock, standard messages only.
+
+Run: ``python -m spacecraft_sim.simulator_node --ros-args --params-file config/rigid_ideal.yaml``
+(or ``ros2 run spacecraft_sim simulator ...``). Every key of ``schema.py`` is a parameter
+(``ros_params.py``); a bad value makes the node log one message naming the parameter, the
+value and the allowed range, and exit with status 2.
+
+Design: one stepping thread owns the time line. It advances the Simulation from event to
+event in simulated time (publish ticks k / publish_rate, marker ticks, lockstep control
+boundaries, and at most MAX_CHUNK apart), sleeps until the wall clock has caught up with
+``sim_t / real_time_factor`` (no sleep for factor 0), then publishes what is due, stamped with
+simulation time. So ``publish_rate`` and ``marker_rate`` count per simulated second (equal to
+wall Hz at factor 1) and stamps are exact multiples of the period. Subscriptions, services,
+parameter changes and the 1 Hz diagnostics run in the executor (main thread); shared state
+is guarded by one Condition.
+
+Lockstep (``lockstep: true``): at each control boundary t = k control_period the node
+publishes /clock and /spacecraft/odom stamped t, then advances only after a
+/spacecraft/torque_command whose header.stamp equals t (the command for [t, t + period));
+the odometry is republished every LOCKSTEP_RESEND s of wall time while it waits, so a
+message lost before discovery completes does not deadlock the loop. Odometry is published
+only at control boundaries in this mode; command_timeout does not apply.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rcl_interfaces.msg import SetParametersResult
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+from visualization_msgs.msg import MarkerArray
+
+from . import ros_messages as rm
+from .config import ConfigError
+from .ros_params import declare_schema, runtime_check
+from .simulation import Simulation, SolverError
+
+MAX_CHUNK = 0.005          # s of simulated time between pacing checks
+LOCKSTEP_RESEND = 0.25     # s wall: odometry resend period while waiting for a command
+BEHIND_RESYNC = 1.0        # s wall behind schedule after which pacing re-anchors
+EPS = 1e-9                 # s, event time comparison
+
+
+class SimulatorNode(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__('simulator', **kwargs)
+        self.cfg = cfg = declare_schema(self)           # ConfigError on a bad parameter
+        self.n = cfg.n_panels
+        self.sim = Simulation(cfg)
+        self.lockstep = cfg['lockstep']
+        self.control_period = cfg['control_period']
+        self.marker_period = 1.0 / cfg['marker_rate']
+        self.command_timeout = cfg['command_timeout']
+        self.max_command_torque = cfg['max_command_torque']
+        self.rtf = cfg['real_time_factor']
+        self.publish_rate = cfg['publish_rate']
+        self.paused = cfg['pause']
+
+        self._cv = threading.Condition()
+        self._stop = threading.Event()
+        self._thread = None
+        self.failure = None                      # (t, reason) after a SolverError
+        self.rejected = 0
+        self.last_rejection = ''
+        self._command = 0.0
+        self._command_wall = None                # monotonic receive time of the held command
+        self._timed_out = False
+        self._lock_cmds: dict[int, float] = {}   # lockstep: stamp ns -> torque
+        self.last_outputs = None
+        self._reset_schedule()
+        self._diag_prev = None
+
+        qos = QoSProfile(depth=100)
+        self.pub_clock = self.create_publisher(ClockMsg, '/clock', qos)
+        self.pub_odom = self.create_publisher(Odometry, '/spacecraft/odom', qos)
+        self.pub_joints = self.create_publisher(JointState, '/spacecraft/joint_states', qos)
+        self.pub_contact = [self.create_publisher(
+            WrenchStamped, f'/spacecraft/joint_{k}/contact', qos) for k in range(1, self.n + 1)]
+        self.pub_hub = self.create_publisher(WrenchStamped, '/spacecraft/hub_wrench', qos)
+        self.pub_markers = self.create_publisher(MarkerArray, '/spacecraft/panels', 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(WrenchStamped, '/spacecraft/torque_command',
+                                 self._on_command, qos)
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        self.create_service(SetBool, '~/pause', self._on_pause)
+        self.create_timer(1.0, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.get_logger().info(
+            f"scenario {cfg['scenario']}: {cfg['panels.model']} panels x {self.n}, "
+            f"dt {cfg['dt']:g} s, real_time_factor {self.rtf:g}, publish_rate "
+            f"{self.publish_rate:g} Hz{', lockstep every %g s' % self.control_period if self.lockstep else ''}")
+
+    # --- schedule -------------------------------------------------------------------------
+    def _reset_schedule(self) -> None:
+        """Event indices from the current sim time (call with the lock held)."""
+        t = self.sim.t
+        self._pub_base, self._pub_k = t, 0
+        self._mark_base, self._mark_k = t, 0
+        self._ctrl_k = int(round(t / self.control_period))
+        self._phase = 'publish'
+        self._await_ns = None
+        self._anchor()
+
+    def _anchor(self) -> None:
+        self._wall0, self._sim0 = time.monotonic(), self.sim.t
+        self._diag_prev = None
+
+    def _t_pub(self, k):
+        return self._pub_base + k / self.publish_rate
+
+    def _t_mark(self, k):
+        return self._mark_base + k * self.marker_period
+
+    # --- stepping thread ------------------------------------------------------------------
+    def start(self) -> None:
+        self._thread = threading.Thread(target=self._run, name='stepping', daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        with self._cv:
+            self._cv.notify_all()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                phase = self._phase
+                if phase == 'publish':
+                    self._publish_due()
+                elif phase == 'await':
+                    self._await_command()
+                elif phase == 'advance':
+                    self._advance()
+                elif phase == 'pace':
+                    self._pace()
+        except Exception as err:    # publishing after shutdown, or a bug: never hang the node
+            if not self._stop.is_set() and rclpy.ok(context=self.context):
+                self.get_logger().error(f'stepping thread stopped: {type(err).__name__}: {err}')
+                with self._cv:
+                    self.failure = (self.sim.t, f'internal error: {err}')
+
+    def _publish_due(self) -> None:
+        with self._cv:
+            if self._phase != 'publish':
+                return
+            t = self.sim.t
+            pub = t >= self._t_pub(self._pub_k) - EPS
+            mark = t >= self._t_mark(self._mark_k) - EPS
+            ctrl = self.lockstep and t >= self._ctrl_k * self.control_period - EPS
+            while t >= self._t_pub(self._pub_k) - EPS:
+                self._pub_k += 1
+            while t >= self._t_mark(self._mark_k) - EPS:
+                self._mark_k += 1
+            if ctrl:
+                while t >= self._ctrl_k * self.control_period - EPS:
+                    self._ctrl_k += 1
+            o = self.sim.outputs() if (pub or mark or ctrl) else None
+            q = self.sim.solver.q.copy() if mark else None
+            if o is not None:
+                self.last_outputs = o
+            if ctrl:
+                self._phase, self._await_ns = 'await', rm.stamp_ns(rm.stamp(t))
+                self._sent_wall = time.monotonic()
+            else:
+                self._phase = 'advance'
+        if o is None:
+            return
+        st = rm.stamp(t)
+        self.pub_clock.publish(rm.clock(t))
+        if ctrl or (pub and not self.lockstep):
+            self._odom_msg = rm.odometry(o, st)
+            self.pub_odom.publish(self._odom_msg)
+        if pub:
+            self.pub_joints.publish(rm.joint_state(o, st))
+            for p, msg in zip(self.pub_contact, rm.contact_wrenches(o, st)):
+                p.publish(msg)
+            self.pub_hub.publish(rm.hub_wrench(o, st))
+        if mark:
+            self.pub_markers.publish(rm.panel_markers(self.sim.model.chain, q, st))
+
+    def _await_command(self) -> None:
+        resend = None
+        with self._cv:
+            if self._phase != 'await':
+                return
+            tau = self._lock_cmds.pop(self._await_ns, None)
+            if tau is not None:
+                self._lock_cmds = {k: v for k, v in self._lock_cmds.items()
+                                   if k > self._await_ns}
+                self._command = tau
+                self._phase = 'advance'
+                if time.monotonic() - self._sent_wall > 0.1:
+                    self._anchor()          # a long wait: do not burst to catch up
+                return
+            if time.monotonic() - self._sent_wall > LOCKSTEP_RESEND:
+                resend, self._sent_wall = self._odom_msg, time.monotonic()
+            else:
+                self._cv.wait(0.02)
+        if resend is not None:
+            self.pub_odom.publish(resend)
+
+    def _advance(self) -> None:
+        with self._cv:
+            if self._phase != 'advance':
+                return
+            if self.paused or self.failure is not None:
+                self._cv.wait(0.05)
+                return
+            t = self.sim.t
+            t_next = min(self._t_pub(self._pub_k), self._t_mark(self._mark_k), t + MAX_CHUNK)
+            if self.lockstep:
+                t_next = min(t_next, self._ctrl_k * self.control_period)
+            self.sim.set_hub_torque(self._held_command())
+            try:
+                self.sim.advance(t_next)
+            except SolverError as err:
+                self.failure = (err.t, str(err))
+                self.get_logger().error(f'solver failure, stepping stopped: {err} '
+                                        f'(call ~/reset to start again)')
+                fail = True
+            else:
+                fail = False
+                self._phase = 'pace'
+        if fail:
+            self._publish_diagnostics()
+
+    def _held_command(self) -> float:
+        if self.lockstep or self._command_wall is None:
+            return self._command
+        if time.monotonic() - self._command_wall > self.command_timeout:
+            if not self._timed_out:
+                self._timed_out = True
+                self.get_logger().warning(
+                    f'torque command older than command_timeout = {self.command_timeout:g} s: '
+                    f'holding zero torque until a new command arrives')
+            return 0.0
+        return self._command
+
+    def _pace(self) -> None:
+        with self._cv:
+            if self._phase != 'pace':
+                return
+            self._phase = 'publish'
+            rtf, t = self.rtf, self.sim.t
+            target = self._wall0 + (t - self._sim0) / rtf if rtf > 0 else None
+        if target is None:
+            return
+        delay = target - time.monotonic()
+        if delay > 0:
+            self._stop.wait(delay)
+        elif delay < -BEHIND_RESYNC:
+            with self._cv:
+                self._wall0, self._sim0 = time.monotonic(), self.sim.t
+
+    # --- executor callbacks ---------------------------------------------------------------
+    def _on_command(self, msg: WrenchStamped) -> None:
+        tau = msg.wrench.torque.z
+        if not math.isfinite(tau) or abs(tau) > self.max_command_torque:
+            with self._cv:
+                self.rejected += 1
+                self.last_rejection = (f'torque.z = {tau!r} at stamp '
+                                       f'{rm.stamp_seconds(msg.header.stamp):.6f} s')
+            self.get_logger().warning(
+                f'rejected torque command {tau!r} N m (not finite or beyond '
+                f'max_command_torque = {self.max_command_torque:g} N m)',
+                throttle_duration_sec=1.0)
+            return
+        with self._cv:
+            if self.lockstep:
+                ns = rm.stamp_ns(msg.header.stamp)
+                if self._await_ns is None or ns >= self._await_ns:
+                    self._lock_cmds[ns] = tau
+                    self._cv.notify_all()
+            else:
+                self._command, self._command_wall = tau, time.monotonic()
+                if self._timed_out:
+                    self.get_logger().info('torque commands resumed')
+                self._timed_out = False
+
+    def _on_reset(self, request, response):
+        with self._cv:
+            self.sim.reset()
+            self.failure = None
+            self._command, self._command_wall, self._timed_out = 0.0, None, False
+            self._lock_cmds.clear()
+            self.last_outputs = None
+            self._reset_schedule()
+            self._cv.notify_all()
+        self.get_logger().info('simulation reset to t = 0')
+        response.success, response.message = True, 'reset to t = 0'
+        return response
+
+    def _on_pause(self, request, response):
+        result = self.set_parameters([Parameter('pause', value=bool(request.data))])[0]
+        response.success = result.successful
+        response.message = ('paused' if request.data else 'running') if result.successful \
+            else result.reason
+        return response
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        checked = []
+        for p in params:
+            ok, reason, value = runtime_check(p.name, p.value)
+            if not ok:
+                return SetParametersResult(successful=False, reason=reason)
+            checked.append((p.name, value))
+        with self._cv:
+            for name, value in checked:
+                if name == 'real_time_factor':
+                    self.rtf = value
+                    self._anchor()
+                elif name == 'publish_rate':
+                    self._pub_base, self._pub_k = self.sim.t, 1
+                    self.publish_rate = value
+                elif name == 'pause':
+                    if self.paused and not value:
+                        self._anchor()
+                    self.paused = value
+            self._cv.notify_all()
+        return SetParametersResult(successful=True)
+
+    # --- diagnostics ----------------------------------------------------------------------
+    def _publish_diagnostics(self) -> None:
+        with self._cv:
+            now, t = time.monotonic(), self.sim.t
+            stats = self.sim.stats()
+            o = self.last_outputs
+            prev, self._diag_prev = self._diag_prev, (now, t, stats, self.rejected)
+            failure, paused, rtf = self.failure, self.paused, self.rtf
+            waiting = self._phase == 'await'
+            command_state = ('lockstep' if self.lockstep else 'none' if self._command_wall is None
+                             else 'timed out' if self._timed_out else 'active')
+            held = self._command if command_state in ('lockstep', 'active') else 0.0
+        values = {'sim_time': f'{t:.6f}', 'requested_real_time_factor': f'{rtf:g}',
+                  'paused': paused, 'lockstep': self.lockstep, 'waiting_for_command': waiting,
+                  'steps': stats['steps'], 'last_step_wall_ms': f"{1e3 * stats['last_step_wall']:.3f}",
+                  'command_state': command_state, 'command_torque': f'{held:.6g}',
+                  'commands_rejected': self.rejected, 'last_rejection': self.last_rejection}
+        level, notes = 'OK', []
+        achieved = None
+        if prev is not None and now > prev[0]:
+            d_steps = stats['steps'] - prev[2]['steps']
+            achieved = (t - prev[1]) / (now - prev[0])
+            values['achieved_real_time_factor'] = f'{achieved:.4f}'
+            if d_steps:
+                values['step_wall_ms'] = \
+                    f"{1e3 * (stats['wall_time'] - prev[2]['wall_time']) / d_steps:.4f}"
+                values['newton_iterations_per_step'] = \
+                    f"{(stats['newton_iterations'] - prev[2]['newton_iterations']) / d_steps:.3f}"
+            if rtf > 0 and not paused and failure is None and achieved < 0.95 * rtf:
+                level = 'WARN'
+                notes.append(f'cannot keep up: achieved real-time factor {achieved:.3f} '
+                             f'< 0.95 x {rtf:g}')
+            if self.rejected > prev[3]:
+                level = 'WARN'
+                notes.append(f'{self.rejected - prev[3]} torque commands rejected')
+        values['newton_iterations'] = stats['newton_iterations']
+        if command_state == 'timed out':
+            level = 'WARN'
+            notes.append('torque command timed out: zero torque')
+        if o is not None:
+            for k in range(self.n):
+                values[f'joint_{k + 1}_latched'] = bool(o.latched[k])
+                lt = o.latch_times[k]
+                values[f'joint_{k + 1}_latch_time'] = 'nan' if math.isnan(lt) else f'{lt:.6f}'
+                if self.cfg[f'joint_{k + 1}.model'] == 'ideal':
+                    values[f'joint_{k + 1}_contact'] = 'ideal joint'
+                else:
+                    pen = o.penetration[k]
+                    values[f'joint_{k + 1}_contact'] = \
+                        f'contact, penetration {pen:.3e} m' if pen > 0 else 'free flight'
+            values['energy'] = f'{o.energy:.9g}'
+            values['yaw'] = f'{o.yaw:.6g}'
+        if failure is not None:
+            level = 'ERROR'
+            values['failure_time'] = f'{failure[0]:.6f}'
+            values['failure_reason'] = failure[1]
+            notes = [f'solver failure at t = {failure[0]:.6f} s: {failure[1]}']
+        message = '; '.join(notes) if notes else ('paused' if paused else 'running')
+        try:
+            self.pub_diag.publish(rm.diagnostics(rm.stamp(t), level, message, values))
+        except Exception:   # context already shut down
+            pass
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        try:
+            node = SimulatorNode()
+        except ConfigError as err:
+            rclpy.logging.get_logger('simulator').error(str(err))
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.start()
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())
