@@ -5,6 +5,8 @@
   prints a one-line summary. Configuration errors exit 2 with a message naming the key;
   a solver failure exits 1 with the time and reason, keeping the CSV rows written so far.
 * ``recover BAG_DIR``: rebuild a readable bag after a crash (``bag.recover``).
+* ``study NAME|all --out DIR [--duration S]``: the paper's comparison studies (``studies``).
+* ``plot BAG_DIR [--out DIR]``: time-history figures from a recorded bag (``bag_plot``).
 """
 from __future__ import annotations
 
@@ -63,6 +65,12 @@ def cmd_recover(args) -> int:
     return recover_main(args.rest)
 
 
+def cmd_params(args) -> int:
+    from .param_table import markdown
+    print(markdown())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='python -m spacecraft_sim',
                                 description='Spacecraft solar-array deployment simulator (offline).')
@@ -80,6 +88,15 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser('recover', help='rebuild a readable bag after a crash')
     r.add_argument('rest', nargs=argparse.REMAINDER)
     r.set_defaults(func=cmd_recover)
+    t = sub.add_parser('params', help='print the parameter table (markdown)')
+    t.set_defaults(func=cmd_params)
+    from . import bag_plot, studies
+    st = sub.add_parser('study', help="run the paper's comparison studies; figures and results.md")
+    studies.add_arguments(st)
+    st.set_defaults(func=studies.cmd_study)
+    pl = sub.add_parser('plot', help='draw the time-history figures from a recorded bag')
+    bag_plot.add_arguments(pl)
+    pl.set_defaults(func=bag_plot.cmd_plot)
     return p
 
 

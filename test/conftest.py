@@ -5,6 +5,7 @@ import sys
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
+os.chdir(ROOT)          # scenario paths (config/*.yaml) are relative to the repository root
 
 import functools  # noqa: E402
 
