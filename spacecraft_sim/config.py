@@ -81,8 +81,12 @@ def read_parameter_file(path: str | Path) -> dict[str, Any]:
         doc = _yaml(path.read_text())
     except OSError as exc:
         raise ConfigError(f'cannot read configuration file {str(path)!r}: {exc.strerror}') from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'configuration file {str(path)!r} is not valid YAML: {exc}') from None
+    except yaml.YAMLError as exc:       # one line: problem and position, no source excerpt
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        what = getattr(exc, 'problem', None) or type(exc).__name__
+        raise ConfigError(f'configuration file {str(path)!r} is not valid YAML{where}: '
+                          f'{what}') from None
     if not isinstance(doc, Mapping):
         raise ConfigError(f'configuration file {str(path)!r} must hold a mapping '
                           f"'simulator: {{ros__parameters: {{...}}}}'")
