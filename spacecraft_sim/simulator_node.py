@@ -46,7 +46,8 @@ from visualization_msgs.msg import MarkerArray
 from . import ros_messages as rm
 from .config import ConfigError
 from .ros_params import declare_schema, runtime_check
-from .simulation import Simulation, SolverError
+# .simulation (numpy/numba model) is imported in SimulatorNode.__init__, after rclpy.init has
+# installed its signal handlers: a SIGINT during a slow import (a numba compile) is not lost.
 
 MAX_CHUNK = 0.005          # s of simulated time between pacing checks
 LOCKSTEP_RESEND = 0.25     # s wall: odometry resend period while waiting for a command
@@ -58,6 +59,8 @@ class SimulatorNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__('simulator', **kwargs)
         self.cfg = cfg = declare_schema(self)           # ConfigError on a bad parameter
+        from .simulation import Simulation, SolverError
+        self._solver_error = SolverError
         self.n = cfg.n_panels
         self.sim = Simulation(cfg)
         self.lockstep = cfg['lockstep']
@@ -229,7 +232,7 @@ class SimulatorNode(Node):
             self.sim.set_hub_torque(self._held_command())
             try:
                 self.sim.advance(t_next)
-            except SolverError as err:
+            except self._solver_error as err:
                 self.failure = (err.t, str(err))
                 self.get_logger().error(f'solver failure, stepping stopped: {err} '
                                         f'(call ~/reset to start again)')
@@ -409,6 +412,10 @@ def main(args=None) -> int:
         except ConfigError as err:
             rclpy.logging.get_logger('simulator').error(str(err))
             return 2
+        except Exception:
+            if not rclpy.ok():          # SIGINT/SIGTERM while starting: a quiet exit
+                return 0
+            raise
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         node.start()
