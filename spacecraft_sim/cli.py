@@ -88,6 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser('recover', help='rebuild a readable bag after a crash')
     r.add_argument('rest', nargs=argparse.REMAINDER)
     r.set_defaults(func=cmd_recover)
+    from .main_job import add_parser as add_main
+    add_main(sub)
     t = sub.add_parser('params', help='print the parameter table (markdown)')
     t.set_defaults(func=cmd_params)
     from . import bag_plot, studies
