@@ -29,3 +29,10 @@ bench: setup
 
 clean:
 	rm -rf .venv build *.egg-info
+
+# The paper's studies, full 24 s span (docs/results/: figures, results.md, data/*.npz).
+# Clearance-joint runs use the numpy path: expect hours on two cores. Add e.g.
+# STUDY_ARGS='--budget 1300' to cap the wall time of every run (runs are then marked truncated).
+.PHONY: studies
+studies: setup
+	$(PY) -m spacecraft_sim study all --out docs/results $(STUDY_ARGS)
