@@ -15,7 +15,8 @@ import numpy as np
 
 from .config import Config
 from .model import SpacecraftModel
-from .newmark import NewmarkBeta
+from .fast_model import make_solver
+from .newmark import NewmarkBeta  # noqa: F401  (re-exported)
 from .stepping import make_stepper
 
 MAX_HALVINGS = 6
@@ -66,9 +67,7 @@ class Simulation:
         cfg = self.cfg
         self.model = SpacecraftModel(cfg)
         m = self.model
-        self.solver = NewmarkBeta(m, 0.0, m.chain.q0, np.zeros(m.n),
-                                  tol=cfg['solver.tolerance'],
-                                  max_iter=cfg['solver.max_iterations'])
+        self.solver = make_solver(cfg, m)    # NewmarkBeta, or the numba FastNewmark
         self.latch_times = np.full(cfg.n_panels, np.nan)
         self.last_step_wall = 0.0
         self.wall_time = 0.0
@@ -90,6 +89,8 @@ class Simulation:
         clock: a step that short would divide by beta h^2 ~ 1e-23 in the acceleration."""
         if self.stepper is not None:
             return self.stepper.advance(self, t_target)
+        if hasattr(self.solver, 'advance_simulation'):     # numba backend: the loop below, compiled
+            return self.solver.advance_simulation(self, t_target)
         dt = self.cfg['dt']
         remaining = t_target - self.t
         if remaining <= 1e-6 * dt:

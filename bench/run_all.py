@@ -1,0 +1,199 @@
+"""Benchmarks of issue 7: per scenario and solver variant, wall and CPU time, real-time factor,
+steps, Newton iterations per step, LU factorisations, peak memory, and the accuracy against
+a fine-step reference run. Writes bench/results.md.
+
+    .venv/bin/python bench/run_all.py            # 24 s spans (fine references cached)
+    .venv/bin/python bench/run_all.py --quick    # 2 s spans, numpy baseline over 0.2 s
+
+Every run is a separate child process (its peak RSS is its own; numba kernels are loaded
+from the on-disk cache and warmed up before the clock starts). Fine-step references
+(dt = 2e-5, numba full Newton, which test_backends.py ties to the numpy path) are cached in
+bench/.cache/ keyed by their configuration. The numpy baseline is timed over a shorter span
+(its per-step cost is steady; running 24 s of it would take minutes) and its real-time
+factor is the per-step cost scaled to dt.
+
+Accuracy (issue 7): theta max |error| over the samples before the reference's first latch,
+latch times max |error|, yaw mean over 20-24 s |error| (the last two only for 24 s spans).
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+CACHE = os.path.join(ROOT, 'bench', '.cache')
+SAMPLE = 0.01
+
+
+def run_one(spec: dict) -> dict:
+    """Run one configuration (in this process); returns timings, counters and samples."""
+    from spacecraft_sim.config import load_config
+    from spacecraft_sim.simulation import Simulation
+    over = dict(spec.get('overrides', {}))
+    cfg = load_config(os.path.join(ROOT, 'config', spec['scenario'] + '.yaml'), over)
+    warm = 0.0
+    if cfg['solver.backend'] == 'numba':
+        from spacecraft_sim.fast_model import warm_up
+        warm = warm_up()
+    sim = Simulation(cfg)
+    if spec.get('dense'):
+        from spacecraft_sim.fast_model import FastNewmark
+        sim.solver = FastNewmark(sim.model, reuse=cfg['solver.jacobian_reuse'], ordering='dense',
+                                 tol=cfg['solver.tolerance'], max_iter=cfg['solver.max_iterations'])
+    solver = type(sim.solver).__name__
+    T = spec['duration']
+    n = int(round(T / SAMPLE))
+    rows = []
+    c0, w0 = time.process_time(), time.perf_counter()
+    for i in range(1, n + 1):
+        sim.advance(i * SAMPLE)
+        q = sim.solver.q
+        rows.append([sim.t, *sim.model.angles(q), sim.model.yaw(q)])
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    st = sim.stats()
+    extra = {}
+    if hasattr(sim.solver, 'P'):
+        P = sim.solver.P
+        extra = {'N': P.n + P.m, 'kl': P.kl, 'ku': P.ku}
+    return {'wall': wall, 'cpu': cpu, 'steps': st['steps'], 'iterations': st['newton_iterations'],
+            'factorizations': st['factorizations'], 'failed': st['failed_steps'],
+            'solves': getattr(sim.solver, 'n_solves', st['factorizations']),
+            'latch_times': [float(x) for x in sim.latch_times], 'rows': rows, 'warm_up': warm,
+            'solver': solver, 'maxrss_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            'n': sim.model.n, **extra}
+
+
+def child(spec: dict) -> dict:
+    out = subprocess.run([sys.executable, os.path.abspath(__file__), '--one', json.dumps(spec)],
+                         capture_output=True, text=True, cwd=ROOT)
+    if out.returncode != 0:
+        raise RuntimeError(f'run {spec} failed:\n{out.stderr[-3000:]}')
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def reference(scenario: str, duration: float, dt: float) -> dict:
+    spec = {'scenario': scenario, 'duration': duration,
+            'overrides': {'dt': dt, 'solver.backend': 'numba', 'solver.jacobian_reuse': 0}}
+    key = hashlib.sha1(json.dumps(spec, sort_keys=True).encode()).hexdigest()[:16]
+    path = os.path.join(CACHE, f'{scenario}_{key}.json')
+    if os.path.exists(path):
+        with open(path) as f:
+            return json.load(f)
+    print(f'  reference {scenario} dt={dt} over {duration} s (cached afterwards) ...', flush=True)
+    res = child(spec)
+    os.makedirs(CACHE, exist_ok=True)
+    with open(path, 'w') as f:
+        json.dump(res, f)
+    return res
+
+
+def accuracy(res: dict, ref: dict) -> dict:
+    a, b = np.array(res['rows']), np.array(ref['rows'])
+    m = min(len(a), len(b))
+    a, b = a[:m], b[:m]
+    k = (a.shape[1] - 2)
+    lt_ref = np.array(ref['latch_times'], float)
+    first = np.nanmin(lt_ref) if np.any(np.isfinite(lt_ref)) else np.inf
+    pre = b[:, 0] < first - 1e-9
+    out = {'theta_pre_latch': float(np.max(np.abs(a[pre, 1:1 + k] - b[pre, 1:1 + k])))}
+    lt = np.array(res['latch_times'], float)
+    if np.all(np.isfinite(lt_ref)) and np.all(np.isfinite(lt)):
+        out['latch_time'] = float(np.max(np.abs(lt - lt_ref)))
+    win = (b[:, 0] >= 20.0 - 1e-9) & (b[:, 0] <= 24.0 + 1e-9)
+    if win.sum() > 10:
+        out['yaw_mean_20_24'] = float(abs(a[win, -1].mean() - b[win, -1].mean()))
+    return out
+
+
+def fmt(x, spec='.2e'):
+    return '-' if x is None else format(x, spec)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--quick', action='store_true', help='2 s spans (no latch, no yaw window)')
+    ap.add_argument('--one', help=argparse.SUPPRESS)
+    ap.add_argument('--scenarios', default='rigid_ideal,flexible_ideal,flexible_clearance')
+    ap.add_argument('--clearance-span', type=float, default=None,
+                    help='span of the flexible_clearance run (numpy path; default 0.2 s quick, 1 s)')
+    ap.add_argument('--dt', default='', help='extra modified-Newton runs at these steps, '
+                    'e.g. 5e-4,1e-3 (accuracy still against the dt = 2e-5 reference)')
+    args = ap.parse_args(argv)
+    if args.one:
+        print(json.dumps(run_one(json.loads(args.one))))
+        return
+    T = 2.0 if args.quick else 24.0
+    T_np = 0.2 if args.quick else 1.0
+    reuse = 50
+    extra_dt = [float(x) for x in args.dt.split(',')] if args.dt else []
+    variants = [
+        ('numpy, full Newton (baseline)', {'solver.backend': 'numpy'}, T_np),
+        ('numba, full Newton, dense LU', {'solver.backend': 'numba',
+                                          'solver.jacobian_reuse': 0}, T),
+        ('numba, full Newton, banded LU (RCM)', {'solver.backend': 'numba',
+                                                 'solver.jacobian_reuse': 0}, T),
+        (f'numba, modified Newton (reuse {reuse}), banded', {'solver.backend': 'numba',
+                                                              'solver.jacobian_reuse': reuse}, T),
+    ] + [(f'numba, modified Newton (reuse {reuse}), dt = {dt:g}',
+           {'solver.backend': 'numba', 'solver.jacobian_reuse': reuse, 'dt': dt}, T)
+          for dt in extra_dt]
+    lines = []
+    header = ('| scenario | variant | span s | steps | Newton it/step | LU factorisations | '
+              'us/step (CPU) | RTF wall | RTF CPU | peak RSS MB | theta pre-latch err rad | '
+              'latch time err s | yaw mean 20-24 s err rad |')
+    lines += [header, '|' + ' --- |' * (header.count('|') - 1)]
+    load0 = os.getloadavg()
+    for scen in args.scenarios.split(','):
+        print(f'== {scen}', flush=True)
+        clearance = 'clearance' in scen
+        ref = None
+        if not clearance:
+            ref = reference(scen, T, 2e-5)
+        for label, over, span in variants:
+            if clearance:
+                if 'banded LU (RCM)' in label or 'dense' in label:
+                    continue
+                span = args.clearance_span or (0.2 if args.quick else 1.0)
+            spec = {'scenario': scen, 'duration': span, 'overrides': over}
+            if 'dense' in label:
+                spec['dense'] = True
+            res = child(spec)
+            span_steps = res['steps']
+            us = 1e6 * res['cpu'] / max(res['steps'], 1)
+            rtf_wall = span / res['wall']
+            rtf_cpu = span / res['cpu']
+            acc = accuracy(res, ref) if (ref is not None and span == T) else {}
+            name = label if res['solver'] != 'NewmarkBeta' or 'numpy' in label else \
+                label + ' [fell back to numpy]'
+            row = (f"| {scen} | {name} | {span:g} | {res['steps']} | "
+                   f"{res['iterations'] / max(res['steps'], 1):.2f} | {res['factorizations']} | "
+                   f"{us:.1f} | {rtf_wall:.2f} | {rtf_cpu:.2f} | {res['maxrss_mb']:.0f} | "
+                   f"{fmt(acc.get('theta_pre_latch'))} | {fmt(acc.get('latch_time'))} | "
+                   f"{fmt(acc.get('yaw_mean_20_24'))} |")
+            print(row, flush=True)
+            lines.append(row)
+    load1 = os.getloadavg()
+    text = ['# Benchmarks (issue 7)', '',
+            f'Generated by `bench/run_all.py{" --quick" if args.quick else ""}` on '
+            f'{time.strftime("%Y-%m-%d %H:%M")}; {os.cpu_count()} cores; load average '
+            f'{load0[0]:.1f} at start, {load1[0]:.1f} at end (other sessions were running tests '
+            'concurrently: wall-clock factors are pessimistic, CPU-time factors are closer to an '
+            'idle core). Every run is one single-threaded process; dt = 2e-4 s unless stated.',
+            '', 'Accuracy is against a dt = 2e-5 run (numba, full Newton) of the same scenario.',
+            'The numpy baseline is timed over a shorter span; its factors are that span\'s.', '']
+    with open(os.path.join(ROOT, 'bench', 'results.md'), 'w') as f:
+        f.write('\n'.join(text + lines) + '\n')
+    print('wrote bench/results.md')
+
+
+if __name__ == '__main__':
+    main()

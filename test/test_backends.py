@@ -1,0 +1,151 @@
+"""The numba fast path (solver.backend = numba) against the numpy reference path.
+
+With full Newton (solver.jacobian_reuse = 0) both run the same equations, Newton iteration
+and stepping rule; only the order of floating-point operations differs. Positions, joint
+angles, yaw and latch times agree to 1e-12. Velocities carry the position round-off times
+gamma/(beta h) = 2/h = 1e4 (v = v_base + gamma h a, a = (dq - base)/(beta h^2)), so they
+are compared at 1e-12 * 1e4 relative scale; the multipliers (x 4/h^2) are not compared
+(the trapezoidal rule leaves them oscillating on index-3 problems anyway).
+"""
+import numpy as np
+import pytest
+
+numba = pytest.importorskip('numba')
+
+from spacecraft_sim.config import load_config  # noqa: E402
+from spacecraft_sim.fast_model import FastNewmark, warm_up  # noqa: E402
+from spacecraft_sim.newmark import NewmarkBeta  # noqa: E402
+from spacecraft_sim.simulation import Simulation  # noqa: E402
+
+# stiff springs and small latch angles: both latches engage within 0.2 s
+LATCH_SOON = {'latch.angle_1': 0.05, 'latch.angle': 0.08, 'spring.stiffness_1': 40.0,
+              'spring.stiffness': 7.5}
+
+
+@pytest.fixture(scope='module', autouse=True)
+def compiled():
+    warm_up()
+
+
+def pair(scenario, overrides, t_end, sample=0.01, reuse=0):
+    out = {}
+    for backend in ('numpy', 'numba'):
+        cfg = load_config(f'config/{scenario}.yaml', {**overrides, 'solver.backend': backend,
+                                                      'solver.jacobian_reuse': reuse})
+        sim = Simulation(cfg)
+        assert isinstance(sim.solver, FastNewmark) == (backend == 'numba')
+        rows = []
+        for i in range(1, int(round(t_end / sample)) + 1):
+            sim.advance(i * sample)
+            q = sim.solver.q
+            rows.append(np.concatenate([[sim.t], sim.model.angles(q), [sim.model.yaw(q)]]))
+        out[backend] = (sim, np.array(rows))
+    return out
+
+
+def assert_same(out):
+    (s0, r0), (s1, r1) = out['numpy'], out['numba']
+    assert np.max(np.abs(r0 - r1)) <= 1e-12
+    assert np.max(np.abs(s0.solver.q - s1.solver.q)) <= 1e-12
+    vscale = 1.0 + np.max(np.abs(s0.solver.v))
+    assert np.max(np.abs(s0.solver.v - s1.solver.v)) <= 1e-12 * 1e4 * vscale
+    np.testing.assert_array_equal(s0.model.latches.engaged, s1.model.latches.engaged)
+    np.testing.assert_allclose(s0.latch_times, s1.latch_times, rtol=0, atol=1e-12)
+    assert s0.solver.n_steps == s1.solver.n_steps
+    assert s0.t == s1.t
+
+
+@pytest.mark.parametrize('scenario', ['rigid_ideal', 'flexible_ideal'])
+def test_full_newton_matches_numpy(scenario):
+    assert_same(pair(scenario, {}, 0.2))
+
+
+def test_matches_numpy_through_latch_engagement():
+    out = pair('rigid_ideal', LATCH_SOON, 0.2)
+    sim = out['numba'][0]
+    assert sim.model.latches.engaged.all(), sim.latch_times
+    assert_same(out)
+
+
+def test_flexible_latch_impacts_match_numpy():
+    # The flexible panels whip into both stops within 15 ms and chatter there (Newton even
+    # halves steps): round-off differences grow through the impacts, so 1e-12 holds up to
+    # the engagements and 1e-7 over the chatter that follows.
+    out = pair('flexible_ideal', LATCH_SOON, 0.1, sample=0.001)
+    (s0, r0), (s1, r1) = out['numpy'], out['numba']
+    assert s1.model.latches.engaged.all()
+    np.testing.assert_allclose(s0.latch_times, s1.latch_times, rtol=0, atol=1e-12)
+    before = r0[:, 0] <= 0.0015
+    assert np.max(np.abs(r0[before] - r1[before])) <= 1e-12
+    assert np.max(np.abs(r0 - r1)) <= 1e-7
+    assert s0.solver.n_steps == s1.solver.n_steps
+
+
+def test_pd_control_and_hub_command_match_numpy():
+    out = {}
+    for backend in ('numpy', 'numba'):
+        cfg = load_config('config/rigid_ideal.yaml', {'control.mode': 'pd',
+                                                      'solver.backend': backend})
+        sim = Simulation(cfg)
+        sim.advance(0.05)
+        sim.set_hub_torque(2.0)
+        sim.advance(0.1)
+        out[backend] = sim
+    assert np.max(np.abs(out['numpy'].solver.q - out['numba'].solver.q)) <= 1e-12
+    assert abs(out['numpy'].model.yaw_ref - out['numba'].model.yaw_ref) <= 1e-12
+
+
+def test_single_step_interface_matches_numpy():
+    cfg = load_config('config/flexible_ideal.yaml', {'solver.backend': 'numba'})
+    a, b = Simulation(cfg), Simulation(cfg.replace(**{'solver.backend': 'numpy'}))
+    for _ in range(20):
+        ra, rb = a.solver.step(2e-4), b.solver.step(2e-4)
+        assert ra.success and rb.success and ra.iterations == rb.iterations
+        a.model.accept(a.solver.t, a.solver.q, a.solver.v)
+        b.model.accept(b.solver.t, b.solver.q, b.solver.v)
+    assert np.max(np.abs(a.solver.q - b.solver.q)) <= 1e-13
+
+
+@pytest.mark.parametrize('scenario', ['rigid_ideal', 'flexible_ideal'])
+def test_modified_newton_stays_on_the_full_newton_solution(scenario):
+    res = {}
+    for reuse in (0, 50):
+        cfg = load_config(f'config/{scenario}.yaml', {**LATCH_SOON, 'solver.backend': 'numba',
+                                                      'solver.jacobian_reuse': reuse})
+        sim = Simulation(cfg)
+        sim.advance(0.3)
+        res[reuse] = sim
+    full, mod = res[0], res[50]
+    assert mod.solver.n_factorizations < full.solver.n_factorizations / (10 if scenario == "rigid_ideal" else 1)
+    err = np.max(np.abs(full.model.angles(full.solver.q) - mod.model.angles(mod.solver.q)))
+    assert err <= 1e-7
+    np.testing.assert_allclose(full.latch_times, mod.latch_times, rtol=0, atol=1e-6)
+
+
+def test_outputs_work_on_the_fast_path():
+    cfg = load_config('config/rigid_ideal.yaml', {'solver.backend': 'numba'})
+    sim = Simulation(cfg)
+    sim.advance(0.05)
+    o = sim.outputs()
+    ref = Simulation(cfg.replace(**{'solver.backend': 'numpy'}))
+    ref.advance(0.05)
+    r = ref.outputs()
+    assert abs(o.yaw - r.yaw) <= 1e-12 and np.max(np.abs(o.theta - r.theta)) <= 1e-12
+    assert abs(o.energy - r.energy) <= 1e-9
+    assert sim.stats()['steps'] == ref.stats()['steps'] == 250
+
+
+def test_unsupported_configurations_fall_back_to_numpy(caplog):
+    cfg = load_config('config/flexible_clearance.yaml', {'solver.backend': 'numba'})
+    with caplog.at_level('WARNING'):
+        sim = Simulation(cfg)
+    assert type(sim.solver) is NewmarkBeta
+    assert 'clearance' in caplog.text
+    damped = load_config('config/flexible_ideal.yaml', {'solver.backend': 'numba',
+                                                        'panels.damping': 1e-4})
+    assert type(Simulation(damped).solver) is NewmarkBeta
+
+
+def test_longer_chains_match_numpy():
+    assert_same(pair('rigid_ideal', {'panels.count': 4}, 0.1))
+    assert_same(pair('flexible_ideal', {'panels.count': 3, 'panels.elements': 2}, 0.05))
