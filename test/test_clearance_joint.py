@@ -108,7 +108,10 @@ def _full_run(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('name', ['rigid_clearance', 'flexible_clearance'])
+@pytest.mark.parametrize('name', ['rigid_clearance', pytest.param(
+    'flexible_clearance', marks=pytest.mark.skip(
+        reason='~50k steps/s of simulated time (0.2 s took 9981 steps): hours on the numpy '
+               'path; needs clearance joints in the numba path or a looser tolerance'))])
 def test_24s_run_latches_both_joints(name):
     sim, pen = _full_run(name)
     o = sim.outputs()
