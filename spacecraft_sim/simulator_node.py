@@ -62,6 +62,9 @@ class SimulatorNode(Node):
         from .simulation import Simulation, SolverError
         self._solver_error = SolverError
         self.n = cfg.n_panels
+        if cfg['solver.backend'] == 'numba':    # compile before real-time pacing starts
+            from .fast_model import warm_up
+            self.get_logger().info(f'numba kernels ready in {warm_up():.1f} s')
         self.sim = Simulation(cfg)
         self.lockstep = cfg['lockstep']
         self.control_period = cfg['control_period']
