@@ -71,6 +71,15 @@ def rel_end(h, ref, ch='yaw'):
     return float(t[-1]), float(d[-1])
 
 
+def rel_at(h, ref, T, ch='yaw'):
+    """(time, increment over the reference) at the last sample not after T."""
+    if not (_ok(h) and _ok(ref)):
+        return NAN, NAN
+    t, d = relative(h, ref, ch)
+    k = int(np.searchsorted(t, T + 1e-9)) - 1
+    return (float(t[k]), float(d[k])) if k >= 0 else (NAN, NAN)
+
+
 def rel_window_mean(h, ref, ch='yaw', w=WINDOW):
     if not (_ok(h) and _ok(ref)) or min(span(h), span(ref)) < w[1] - 1e-6:
         return NAN
@@ -213,14 +222,15 @@ def _increments(hs, study):
     for label, r in study.runs:
         h = hs.get(r.key)
         w = rel_window_mean(h, ref) if T >= WINDOW[1] - 1e-6 else NAN
-        t, d = rel_end(h, ref)
-        rows.append((label, w, d, t, float(np.max(np.asarray(h['peak_contact']))) if _ok(h) else NAN))
+        t, d = rel_at(h, ref, T)
+        rows.append((label, w, d, t, float(np.max(np.asarray(h['peak_contact']))) if _ok(h) else NAN,
+                     span(h)))
     return T, rows
 
 
 def verdict_c3(hs):
     T, rows = _increments(hs, STUDIES['clearance_number'])
-    (l1, w1, d1, _, _), (l2, w2, d2, _, _), (l3, w3, d3, _, _) = rows
+    (l1, w1, d1, *_), (l2, w2, d2, *_), (l3, w3, d3, *_) = rows
     use_w = not any(math.isnan(x) for x in (w1, w2, w3))
     a, b, c = (w1, w2, w3) if use_w else (d1, d2, d3)
     what = '20-24 s mean yaw increment over the ideal model' if use_w else f'yaw increment at {T:.2f} s (common span; runs truncated)'
@@ -233,13 +243,14 @@ def verdict_c3(hs):
     v = ('reproduced' if differs and largest else 'partly reproduced' if differs or largest
          else 'not reproduced')
     if not use_w:
-        v += f' (only over 0-{T:.2f} s)'
+        v += (f' - but only at {T:.2f} s, before latching, where the increments are ~1e-5 rad; '
+              'the paper\'s comparison is over the whole response, not reached')
     return v, text + (f'; two clearances {"differ from" if differs else "match"} the superposition, '
                       f'and {"yaw most" if largest else "do not yaw most"}.')
 
 
 def verdict_c4(hs):
-    out, vs = [], []
+    out, vs, spans = [], [], []
     for name, order in (('clearance_size', 'growing clearance'),
                         ('material', 'growing contact stiffness K (aluminium < steel-brass < steel-steel)')):
         st = STUDIES[name]
@@ -247,6 +258,8 @@ def verdict_c4(hs):
         if name == 'material':   # order by stiffness: Al-Al 3.85e10, St-Br 7.43e10, St-St 1.08e11
             rows = [rows[2], rows[0], rows[1]]
         use_w = not any(math.isnan(r[1]) for r in rows)
+        if not use_w:
+            spans.append(T)
         inc = [abs(r[1] if use_w else r[2]) for r in rows]
         pk = [r[4] for r in rows]
         what = '|20-24 s mean yaw increment|' if use_w else f'|yaw increment at {T:.2f} s| (runs truncated)'
@@ -254,8 +267,8 @@ def verdict_c4(hs):
         pk_up = all(np.diff(pk) > 0) if not any(map(math.isnan, pk)) else None
         vs.append((yaw_up, pk_up))
         out.append(f'{name} ({order}): {what} ' + ', '.join(f'{r[0]} {v:.3e}' for r, v in zip(rows, inc))
-                   + ' rad; peak contact force ' + ', '.join(f'{r[0]} {p:.4g}' for r, p in zip(rows, pk))
-                   + f' N (over 0-{T:.2f} s)')
+                   + ' rad; peak contact force (every step, each over its own span) '
+                   + ', '.join(f'{r[0]} {p:.4g} N (0-{r[5]:.2f} s)' for r, p in zip(rows, pk)))
     yaw = [v[0] for v in vs]
     pk = [v[1] for v in vs]
     if all(y is None for y in yaw) and all(p is None for p in pk):
@@ -268,6 +281,9 @@ def verdict_c4(hs):
         v = 'partly reproduced'
     else:
         v = 'not reproduced'
+    if spans and v != 'not evaluated':
+        v += (f' - but only over the first {min(spans):.2f} s of deployment, where the effects are '
+              'tiny and impact peaks compare unequal spans; the paper\'s effect is after latching, not reached')
     return v, '; '.join(out) + '.'
 
 
@@ -326,7 +342,9 @@ def verdict_c6(hs):
                 ok.append(pb < pa)
             parts.append(f"{name}: dominant CCL frequency whole run without {p['fa']:.3f}, with PD "
                          f"{p['fb']:.3f} Hz; post-latch without {f(pa, '{:.3f}')}, with PD {f(pb, '{:.3f}')} Hz "
-                         f"(spectral centroid 0.05-3 Hz post-latch: without {f(ca, '{:.3f}')}, with PD {f(cb, '{:.3f}')} Hz)")
+                         f"(spectral centroid 0.05-3 Hz post-latch: without {f(ca, '{:.3f}')}, with PD {f(cb, '{:.3f}')} Hz)"
+                         + ('' if math.isnan(pa) or math.isnan(pb) else
+                            f" - lowered by PD: {'yes' if pb < pa else 'no'}"))
         else:
             parts.append(f"{name}: not evaluated (span {p['T']:.2f} s; over it without "
                          f"{p['fa']:.3f}, with PD {p['fb']:.3f} Hz, resolution ~{1 / max(p['T'], 1e-9):.2f} Hz)")
@@ -343,8 +361,8 @@ def run_conditions(hs) -> list:
         L += ['Runs that stopped early (a wall-clock budget per run, `--budget`, or an error). '
               'Clearance joints are not in the numba fast path yet, so those runs take the numpy '
               'path with error-controlled steps through the impacts; on the shared two-core '
-              'machine of this run that was roughly 0.01 s simulated per wall second for rigid '
-              'and 0.002-0.003 s for flexible panels, i.e. hours per 24 s run. Their numbers are '
+              'machine of these runs that was about 0.007-0.02 s simulated per wall second for rigid '
+              'and 0.0025-0.007 s for flexible panels, i.e. 20 min to hours per 24 s run. Their numbers are '
               'what the reached span shows; conclusions that need the post-latch window of such '
               'a run are marked "not evaluated". `make studies` (no budget) runs the full span.', '']
         L += [f"- `{k}`: {_status(h)}, {h['wall']:.0f} s wall, {int(h['steps'])} steps" for k, h in short]
@@ -377,7 +395,7 @@ def write_report(names, hs: dict, out: Path, figs: dict, wall: float = 0.0, note
          'Generated by `python -m spacecraft_sim study all --out docs/results` '
          '(spacecraft_sim/studies.py, figures.py, results_report.py). '
          'Model and parameters: shared/model-spec.md; nothing was tuned to agree with the paper. '
-         f'Study wall time {wall:.0f} s.', '']
+         f'Wall time of the invocation that wrote this file: {wall:.0f} s (per-run wall times below).', '']
     if notes:
         L += [notes, '']
     L += run_conditions(hs)

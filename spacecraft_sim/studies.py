@@ -137,6 +137,14 @@ def _init_worker(shared):
     _PROGRESS = shared
 
 
+class _BudgetExceeded(Exception):
+    pass
+
+
+def _on_alarm(signum, frame):
+    raise _BudgetExceeded()
+
+
 def history_row(o) -> list:
     f = np.linalg.norm(o.contact_force, axis=1)
     at = (lambda a, k: float(a[k]) if k < len(a) else 0.0)
@@ -159,6 +167,15 @@ def simulate_run(run: Run, duration: float, slot: int | None = None,
     latch = np.full(2, np.nan)
     peak = np.zeros(2)
     steps, truncated = 0, False
+    import signal
+    # the budget is enforced by a timer signal, so that even a single 0.01 s sample that
+    # takes very long (steps collapsing through impacts) cannot overrun it; the samples
+    # taken so far are kept, the interrupted one is dropped
+    timer = budget is not None and hasattr(signal, 'setitimer')
+    sim = None
+    if timer:
+        old_handler = signal.signal(signal.SIGALRM, _on_alarm)
+        signal.setitimer(signal.ITIMER_REAL, max(budget, 1e-3))
     try:
         cfg = load_config(ROOT / run.config, dict(run.overrides))
         sim = Simulation(cfg)
@@ -169,16 +186,22 @@ def simulate_run(run: Run, duration: float, slot: int | None = None,
             rows.append(history_row(sim.outputs()))
             if _PROGRESS is not None and slot is not None:
                 _PROGRESS[slot] = sim.t
-            if budget is not None and time.perf_counter() - t0 > budget and i < n:
-                truncated = True
-                break
-        latch, peak = sim.latch_times.copy(), sim.peak_contact_force.copy()
         steps = sim.stats()['steps']
+    except _BudgetExceeded:
+        truncated = True
     except SolverError as exc:
         error = f'SolverError at t = {exc.t:.4f} s: {exc}'
-        latch, peak = sim.latch_times.copy(), sim.peak_contact_force.copy()
     except Exception as exc:                                   # report, never stop the rest
         error = f'{type(exc).__name__}: {exc}\n' + traceback.format_exc(limit=3)
+    finally:
+        if timer:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            signal.signal(signal.SIGALRM, old_handler)
+    if sim is not None:
+        latch, peak = sim.latch_times.copy(), sim.peak_contact_force.copy()
+        steps = sim.stats()['steps']
+        if truncated and rows:      # latches/peaks of the dropped partial sample: keep to the rows
+            latch = np.where(latch <= rows[-1][0], latch, np.nan)
     a = np.array(rows, dtype=float).reshape(-1, len(CHANNELS))
     h = {c: a[:, i] for i, c in enumerate(CHANNELS)}
     h.update(latch_times=np.resize(latch, 2), peak_contact=np.resize(peak, 2),
@@ -228,7 +251,8 @@ def run_studies(names, out: Path, duration: float = DURATION, workers: int = 2,
     """Simulate every distinct run of the named studies in a pool of ``workers``.
 
     Histories go to ``out/data/<key>.npz``. With ``reuse``, a saved history of the same
-    duration and without error is loaded instead of rerun."""
+    duration and without error (complete, or truncated by its wall budget: results.md says
+    so) is loaded instead of rerun."""
     import multiprocessing as mp
 
     from .progress import Progress
@@ -245,7 +269,7 @@ def run_studies(names, out: Path, duration: float = DURATION, workers: int = 2,
         p = out / 'data' / f'{r.key}.npz'
         if reuse and p.exists():
             h = load_history(p)
-            if not h['error'] and not h['truncated'] and abs(h['duration'] - duration) < 1e-9:
+            if not h['error'] and abs(h['duration'] - duration) < 1e-9:
                 res.histories[r.key] = h
                 continue
         todo.append(r)
@@ -306,7 +330,9 @@ def add_arguments(p) -> None:
                    '(marked truncated in results.md)')
     p.add_argument('--budget-for', action='append', default=[], metavar='PATTERN=S',
                    help='wall budget for runs whose key matches the fnmatch PATTERN (repeatable)')
-    p.add_argument('--reuse', action='store_true', help='load complete saved histories instead of rerunning')
+    p.add_argument('--reuse', action='store_true',
+                   help='load saved histories (complete or budget-truncated, no error) instead of rerunning')
+    p.add_argument('--note', default='', help='a paragraph for results.md (how this run was made)')
     p.add_argument('--from-saved', action='store_true',
                    help='do not simulate: redraw figures and results.md from out/data/*.npz')
 
@@ -339,7 +365,7 @@ def cmd_study(args) -> int:
         except Exception as exc:                       # a figure bug must not lose the report
             print(f'warning: figures of {n} failed: {exc!r}', file=sys.stderr)
             figs[n] = []
-    path = write_report(names, hs, out, figs, wall=wall)
+    path = write_report(names, hs, out, figs, wall=wall, notes=args.note)
     print(f'wrote {path} and {sum(len(v) for v in figs.values())} figures in {out}; '
           f'study wall {wall:.1f} s')
     return 0

@@ -89,10 +89,14 @@ def test_redraw_from_saved(study_dir, tmp_path):
 
 
 def test_budget_truncates_honestly(tmp_path):
+    """The wall budget interrupts even inside a sample (timer signal); what was sampled stays."""
     run = studies.Run('rigid_ideal_numpy', 'config/rigid_ideal.yaml', (('solver.backend', 'numpy'),))
-    h = studies.simulate_run(run, 1.0, budget=0.0)
+    h = studies.simulate_run(run, 24.0, budget=4.0)
     assert h['truncated'] and h['error'] == ''
-    assert len(h['t']) == 2 and h['t'][-1] == pytest.approx(studies.SAMPLE)
+    assert 4.0 <= h['wall'] < 8.0
+    assert len(h['t']) < 2401 and np.all(np.isfinite(h['yaw']))
+    if len(h['t']):
+        assert np.allclose(np.diff(h['t']), studies.SAMPLE)
     studies.save_history(h, tmp_path / 'data' / 'x.npz')
     g = studies.load_history(tmp_path / 'data' / 'x.npz')
     assert g['truncated'] and g['key'] == run.key
