@@ -75,3 +75,9 @@ def test_every_parameter_documents_unit_and_range():
     for p in PARAMS:
         assert p.description and p.unit
         assert p.range_text()
+
+
+def test_readme_parameter_table_is_the_schema():
+    from spacecraft_sim.param_table import markdown
+    with open('README.md') as fh:
+        assert markdown() in fh.read(), 'README out of date: paste `python -m spacecraft_sim params`'
