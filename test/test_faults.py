@@ -22,13 +22,13 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+import ros_helpers
 from spacecraft_sim.config import load_config
 from spacecraft_sim.schema import BY_NAME
 from spacecraft_sim.simulation import CSV_COLUMNS, Simulation, SolverError, csv_row
@@ -108,74 +108,19 @@ def test_non_finite_input_fails_loudly(backend):
 
 
 # --- ROS sessions ------------------------------------------------------------------------------
-def _env(domain: int) -> dict:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONUNBUFFERED='1')
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(ROOT), env.get('PYTHONPATH')]))
-    return env
-
-
-class Proc:
-    def __init__(self, module: str, args: list, domain: int, log: Path) -> None:
-        self.log = log
-        with open(log, 'wb') as f:
-            self.proc = subprocess.Popen([sys.executable, '-m', module, '--ros-args', *args],
-                                         cwd=ROOT, env=_env(domain), stdout=f,
-                                         stderr=subprocess.STDOUT, start_new_session=True)
-
-    def output(self) -> str:
-        return self.log.read_text(errors='replace')
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def signal(self, signum, timeout: float = 15.0) -> int:
-        if self.alive():
-            os.killpg(self.proc.pid, signum)
-        return self.proc.wait(timeout=timeout)
-
-    def close(self) -> None:
-        if self.alive():
-            try:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            self.proc.wait(timeout=10)
-
-
-class Probe:
-    """Test node in this process (own context), spun in a thread; keeps /diagnostics."""
+class Probe(ros_helpers.Probe):
+    """The integration tests' probe node, keeping /diagnostics as (wall, level, message, values)."""
 
     def __init__(self, domain: int) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
         from diagnostic_msgs.msg import DiagnosticArray
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = Node('fault_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.diags: list = []           # (wall, level int, message, values dict)
+        super().__init__(domain, 'fault_probe')
+        self.diags: list = []
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 100)
-        self._stop = False
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
 
     def _on_diag(self, msg) -> None:
         st = msg.status[0]
         self.diags.append((time.monotonic(), st.level[0] if isinstance(st.level, bytes)
                            else int(st.level), st.message, {kv.key: kv.value for kv in st.values}))
-
-    def _spin(self) -> None:
-        while not self._stop and self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:
-                if self._stop:
-                    return
-                raise
 
     def wait_diag(self, pred, timeout: float, procs=(), what='diagnostics', since=0.0):
         end = time.monotonic() + timeout
@@ -191,21 +136,8 @@ class Probe:
                                      f'{self.diags[-2:]}\n{logs}')
             time.sleep(0.02)
 
-    def call(self, srv_type, name: str, request, timeout: float = 10.0):
-        client = self.node.create_client(srv_type, name)
-        assert client.wait_for_service(timeout_sec=timeout), f'no service {name}'
-        future = client.call_async(request)
-        end = time.monotonic() + timeout
-        while not future.done():
-            assert time.monotonic() < end, f'service {name} did not answer'
-            time.sleep(0.01)
-        return future.result()
 
-    def close(self) -> None:
-        self._stop = True
-        self._thread.join(timeout=5)
-        self.node.destroy_node()
-        self.context.try_shutdown()
+Proc = ros_helpers.Proc
 
 
 OK, WARN, ERROR = 0, 1, 2
@@ -234,7 +166,7 @@ def test_controller_death_and_bad_commands(tmp_path):
         probe.wait_diag(active, 40.0, [sim, ctl], 'closed loop (command_state active)')
         # the controller dies
         t_kill = time.monotonic()
-        ctl.signal(signal.SIGKILL)
+        ctl.stop(signal.SIGKILL)
         d = probe.wait_diag(lambda d: d[3].get('command_state') == 'timed out', 10.0, [sim],
                             'command time-out', since=t_kill)
         dt_detect = d[0] - t_kill
@@ -278,7 +210,7 @@ def test_controller_death_and_bad_commands(tmp_path):
         assert 'torque commands resumed' in sim.output()
         assert int(d[3]['commands_rejected']) == rejected0 + len(bad)   # PD output in range
         for p in (ctl2, sim):
-            assert p.signal(signal.SIGINT) == 0, p.output()
+            assert p.stop(signal.SIGINT) == 0, p.output()
             assert 'Traceback' not in p.output(), p.output()
     finally:
         probe.close()
@@ -329,8 +261,8 @@ def test_node_solver_failure_with_recorder(tmp_path):
                              for x in later), later
         assert probe.call(SetBool, '/simulator/pause', SetBool.Request(data=True)).success
         assert 'solver failure, stepping stopped' in sim.output()
-        assert rec.signal(signal.SIGINT) == 0, rec.output()
-        assert sim.signal(signal.SIGINT) == 0, sim.output()
+        assert rec.stop(signal.SIGINT) == 0, rec.output()
+        assert sim.stop(signal.SIGINT) == 0, sim.output()
         for p in (sim, rec):
             assert 'Traceback' not in p.output(), p.output()
         # the bag, read with an independent reader
