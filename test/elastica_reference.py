@@ -67,7 +67,8 @@ class ChainPendulum:
         F[:, 1] -= self.m * self.g
         return F
 
-    def simulate(self, t_eval, rtol=1e-10, atol=1e-12):
+    def simulate(self, t_eval, rtol=1e-10, atol=1e-12, nodes=False):
+        """Tip (x, y) history, or with ``nodes`` every node's: (n_t, n, 2)."""
         n = self.n
         r0 = np.stack([self.ds * np.arange(1, n + 1), np.zeros(n)], axis=1)
 
@@ -79,4 +80,11 @@ class ChainPendulum:
         sol = solve_ivp(rhs, (t_eval[0], t_eval[-1]), np.concatenate([r0.ravel(), np.zeros(2 * n)]),
                         method='DOP853', t_eval=t_eval, rtol=rtol, atol=atol)
         assert sol.success, sol.message
+        if nodes:
+            return sol.y[:2 * n].T.reshape(len(t_eval), n, 2)
         return sol.y[2 * n - 2:2 * n].T                 # tip (x, y) history
+
+    def elongation(self, node_history):
+        """Stretch of the centre line, sum |segment| - L, per time: (n_t,)."""
+        pts = np.concatenate([np.zeros((len(node_history), 1, 2)), node_history], axis=1)
+        return np.linalg.norm(np.diff(pts, axis=1), axis=2).sum(axis=1) - self.n * self.ds

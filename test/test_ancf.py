@@ -318,11 +318,25 @@ def test_berzeri_shabana_pendulum_against_lumped_chain():
         s = solve_ivp(rhs, (0, 1), np.concatenate([q0[free], np.zeros(nf)]), method='DOP853',
                       t_eval=t, rtol=1e-10, atol=1e-12)
         assert s.success
+        stretch = []
+        for y in s.y[:nf].T:                     # centre-line length - L, Gauss quadrature
+            q[free] = y
+            stretch.append(np.einsum('g,eg->', b.gauss.w,
+                                     np.linalg.norm(b.slopes_at_gauss(q), axis=2)) - Lp)
+        elongation[n_el] = np.array(stretch)
         return s.y[b.node_position_index(-1) - 2].T
 
+    elongation = {}
     a4, a8, a16 = ancf(4), ancf(8), ancf(16)
-    c100 = ChainPendulum(Lp, rA, EAp, EIp, 100, g).simulate(t)
-    c200 = ChainPendulum(Lp, rA, EAp, EIp, 200, g).simulate(t)
+    chains = {n: ChainPendulum(Lp, rA, EAp, EIp, n, g) for n in (100, 200)}
+    nodes = {n: c.simulate(t, nodes=True) for n, c in chains.items()}
+    c100, c200 = nodes[100][:, -1], nodes[200][:, -1]
+    e100, e200 = (chains[n].elongation(nodes[n]) for n in (100, 200))
+    # axial elongation of the pendulum: same budget rule as the tip path
+    e_budget = (np.abs(elongation[8] - elongation[16]).max() + np.abs(e100 - e200).max()) / 3.0
+    e_err = np.abs(elongation[16] - e200).max()
+    print(f'elongation: max {e200.max() * 1e3:.2f} mm (chain-200), |ANCF16 - chain200| '
+          f'{e_err * 1e3:.3f} mm, budget {e_budget * 1e3:.3f} mm')
     dist = lambda u, w: np.linalg.norm(u - w, axis=1).max()  # noqa: E731
     budget = (dist(a8, a16) + dist(c100, c200)) / 3.0
     assert dist(a16, c200) <= budget
@@ -330,3 +344,10 @@ def test_berzeri_shabana_pendulum_against_lumped_chain():
     assert dist(a16, c200) < dist(a8, c200) < dist(a4, c200)
     # both start horizontal and at rest: tip at (1.2, 0)
     assert np.allclose(c200[0], [1.2, 0.0]) and np.allclose(a16[0], [1.2, 0.0])
+    # Known gap, reported as xfail (measured 6.1 mm against a 3.7 mm budget, 176 mm peak
+    # stretch). A likely cause, not yet verified: Eq. 30's bending term |r''|^2 equals the
+    # curvature only for an inextensible centre line, this pendulum stretches ~15 %, and the
+    # chain bends by exact turning angles. Once the gap closes the test passes on its own.
+    if e_err > e_budget:
+        pytest.xfail(f'axial elongation differs by {e_err * 1e3:.1f} mm > budget '
+                     f'{e_budget * 1e3:.1f} mm (likely the simplified bending of Eq. 30 under 15 % stretch)')
