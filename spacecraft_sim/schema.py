@@ -84,6 +84,8 @@ PARAMS: tuple[Param, ...] = (
        0.0, 1e-3, low_open=True),
     _p('solver.min_step', float, 1e-8, 's', 'smallest step of the step control', 0.0, 0.01,
        low_open=True),
+    _p('solver.max_penetration', float, 1e-3, 'm',
+       'clearance-joint penetration beyond which the run stops as failed', 0.0, 1.0, low_open=True),
     # --- hub ---------------------------------------------------------------------------
     _p('hub.mass', float, 1500.0, 'kg', 'hub mass', 0.0, 1e7, low_open=True),
     _p('hub.inertia', float, 250.0, 'kg m^2', 'hub moment of inertia about its centre',

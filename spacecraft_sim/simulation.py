@@ -119,6 +119,11 @@ class Simulation:
         if not np.all(np.isfinite(s.q)):
             raise SolverError(f'solver failed at t = {s.t:.6f} s: non-finite state', s.t)
         new = m.accept(s.t, s.q, s.v)
+        for c in m.contacts:
+            if c.penetration > self.cfg['solver.max_penetration']:
+                raise SolverError(f'solver failed at t = {s.t:.6f} s: penetration of joint '
+                                  f'{c.joint} is {c.penetration:.3e} m, beyond solver.max_penetration'
+                                  f' = {self.cfg["solver.max_penetration"]:g} m', s.t)
         for k in np.flatnonzero(new):
             th0, th1, thl = theta_before[k], m.theta_ref[k], m.latches.angle[k]
             frac = (thl - th0) / (th1 - th0) if th1 != th0 else 1.0

@@ -397,7 +397,10 @@ class SimulatorNode(Node):
             level = 'ERROR'
             values['failure_time'] = f'{failure[0]:.6f}'
             values['failure_reason'] = failure[1]
-            notes = [f'solver failure at t = {failure[0]:.6f} s: {failure[1]}']
+            reason = failure[1]
+            if reason.startswith('solver failed at t = '):     # SolverError names the time
+                reason = reason.split(': ', 1)[-1]
+            notes = [f'solver failure at t = {failure[0]:.6f} s: {reason}']
         message = '; '.join(notes) if notes else ('paused' if paused else 'running')
         try:
             self.pub_diag.publish(rm.diagnostics(rm.stamp(t), level, message, values))

@@ -292,3 +292,15 @@ def test_node_solver_failure_with_recorder(tmp_path):
         probe.close()
         for p in (rec, sim):
             p.close()
+
+
+def test_penetration_beyond_the_bound_stops_the_run():
+    """A journal that sinks into its bearing far beyond any physical contact (a contact
+    stiffness of 1 N/m^1.5 instead of ~7e10) is a failed run, not a result."""
+    cfg = load_config('config/rigid_clearance.yaml', {'joint_1.contact_stiffness': 1.0,
+                                                       'solver.max_penetration': 1e-5})
+    sim = Simulation(cfg)
+    with pytest.raises(SolverError) as err:
+        sim.advance(2.0)
+    assert 'penetration of joint 1' in str(err.value) and 'solver.max_penetration' in str(err.value)
+    assert sim.model.contacts[0].penetration > 1e-5
