@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import ncf
-from .angles import AngleMap
+from .angles import AngleMap, wrap
 from .config import Config
 
 from .ancf import AncfBeam
@@ -154,7 +154,7 @@ class Chain:
         d = self.D_hub @ q
         psi = np.arctan2(d[1], d[0]) - np.pi / 4
         if reference is not None:
-            psi = reference + (np.pi - np.mod(np.pi - (psi - reference), 2 * np.pi))
+            psi = reference + wrap(psi - reference)
         return float(psi)
 
     # --- constraints ----------------------------------------------------------------------

@@ -77,7 +77,7 @@ def joint_angles(P, q, theta_ref, theta):
 def hub_yaw(P, q, yaw_ref):
     dx, dy = _direction(P, q, 0)
     psi = math.atan2(dy, dx) - np.pi / 4
-    return yaw_ref + (np.pi - np.mod(np.pi - (psi - yaw_ref), 2 * np.pi))
+    return yaw_ref + _wrap(psi - yaw_ref)
 
 
 @njit(cache=True, error_model='numpy')
