@@ -56,16 +56,23 @@ def _zoom_window(runs, length=4.0):
     return (max(0.0, end - length), end)
 
 
-def joint_angles(runs, path, title='Deployment angles'):
-    fig, axs = plt.subplots(1, 2, figsize=(10, 3.8))
-    for ax, ch, name in zip(axs, ('theta1', 'theta2'), ('panel 1 (joint 1)', 'panel 2 (joint 2)')):
+def _side_by_side(runs, path, title, channels, ylabels, width):
+    """Two time-history panels (one channel each) with a shared legend on the first."""
+    fig, axs = plt.subplots(1, 2, figsize=(width, 3.8))
+    for ax, ch, ylabel in zip(axs, channels, ylabels):
         _lines(ax, runs, ch)
         ax.set_xlabel('Time (s)')
-        ax.set_ylabel(f'Angular displacement of {name} (rad)')
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
     axs[0].legend(fontsize=7)
     fig.suptitle(title)
     return _finish(fig, Path(path))
+
+
+def joint_angles(runs, path, title='Deployment angles'):
+    return _side_by_side(runs, path, title, ('theta1', 'theta2'),
+                         [f'Angular displacement of {n} (rad)'
+                          for n in ('panel 1 (joint 1)', 'panel 2 (joint 2)')], 10)
 
 
 def hub_attitude(runs, path, title='Attitude of the hub', zoom=True):
@@ -102,15 +109,8 @@ def channel_plot(runs, path, channel, ylabel, title):
 
 
 def contact_forces(runs, path, title='Contact (impact) force at the clearance joints'):
-    fig, axs = plt.subplots(1, 2, figsize=(11, 3.8))
-    for ax, ch, k in zip(axs, ('contact1', 'contact2'), (1, 2)):
-        _lines(ax, runs, ch)
-        ax.set_xlabel('Time (s)')
-        ax.set_ylabel(f'Contact force at joint {k} (N), sampled')
-        ax.grid(alpha=0.3)
-    axs[0].legend(fontsize=7)
-    fig.suptitle(title)
-    return _finish(fig, Path(path))
+    return _side_by_side(runs, path, title, ('contact1', 'contact2'),
+                         [f'Contact force at joint {k} (N), sampled' for k in (1, 2)], 11)
 
 
 def spectrum(t, y, t_from=0.0, t_to=None):
