@@ -7,12 +7,13 @@ value and the allowed range, and exit with status 2.
 
 Design: one stepping thread owns the time line. It advances the Simulation from event to
 event in simulated time (publish ticks k / publish_rate, marker ticks, lockstep control
-boundaries, and at most MAX_CHUNK apart), sleeps until the wall clock has caught up with
-``sim_t / real_time_factor`` (no sleep for factor 0), then publishes what is due, stamped with
-simulation time. So ``publish_rate`` and ``marker_rate`` count per simulated second (equal to
-wall Hz at factor 1) and stamps are exact multiples of the period. Subscriptions, services,
-parameter changes and the 1 Hz diagnostics run in the executor (main thread); shared state
-is guarded by one Condition.
+boundaries, and at most MAX_CHUNK apart; ``sim_schedule.py``), sleeps until the wall clock
+has caught up with ``sim_t / real_time_factor`` (no sleep for factor 0), then publishes what
+is due, stamped with simulation time. So ``publish_rate`` and ``marker_rate`` count per
+simulated second (equal to wall Hz at factor 1) and stamps are exact multiples of the
+period. Subscriptions, services, parameter changes and the 1 Hz diagnostics
+(``sim_diagnostics.py``) run in the executor (main thread); shared state is guarded by one
+Condition.
 
 Lockstep (``lockstep: true``): at each control boundary t = k control_period the node
 publishes /clock and /spacecraft/odom stamped t, then advances only after a
@@ -46,13 +47,13 @@ from visualization_msgs.msg import MarkerArray
 from . import ros_messages as rm
 from .config import ConfigError
 from .ros_params import declare_schema, runtime_check
+from .sim_diagnostics import NodeSnapshot, diagnostic_status
+from .sim_schedule import EventSchedule
 # .simulation (numpy/numba model) is imported in SimulatorNode.__init__, after rclpy.init has
 # installed its signal handlers: a SIGINT during a slow import (a numba compile) is not lost.
 
-MAX_CHUNK = 0.005          # s of simulated time between pacing checks
 LOCKSTEP_RESEND = 0.25     # s wall: odometry resend period while waiting for a command
 BEHIND_RESYNC = 1.0        # s wall behind schedule after which pacing re-anchors
-EPS = 1e-9                 # s, event time comparison
 
 
 class SimulatorNode(Node):
@@ -62,18 +63,19 @@ class SimulatorNode(Node):
         from .simulation import Simulation, SolverError
         self._solver_error = SolverError
         self.n = cfg.n_panels
+        self._joint_models = tuple(cfg[f'joint_{k}.model'] for k in range(1, self.n + 1))
         if cfg['solver.backend'] == 'numba':    # compile before real-time pacing starts
             from .fast_model import warm_up
             self.get_logger().info(f'numba kernels ready in {warm_up():.1f} s')
         self.sim = Simulation(cfg)
         self.lockstep = cfg['lockstep']
         self.control_period = cfg['control_period']
-        self.marker_period = 1.0 / cfg['marker_rate']
         self.command_timeout = cfg['command_timeout']
         self.max_command_torque = cfg['max_command_torque']
         self.rtf = cfg['real_time_factor']
-        self.publish_rate = cfg['publish_rate']
         self.paused = cfg['pause']
+        self.schedule = EventSchedule(self.sim.t, cfg['publish_rate'], 1.0 / cfg['marker_rate'],
+                                      self.control_period, self.lockstep)
 
         self._cv = threading.Condition()
         self._stop = threading.Event()
@@ -108,15 +110,12 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"scenario {cfg['scenario']}: {cfg['panels.model']} panels x {self.n}, "
             f"dt {cfg['dt']:g} s, real_time_factor {self.rtf:g}, publish_rate "
-            f"{self.publish_rate:g} Hz{', lockstep every %g s' % self.control_period if self.lockstep else ''}")
+            f"{cfg['publish_rate']:g} Hz{', lockstep every %g s' % self.control_period if self.lockstep else ''}")
 
     # --- schedule -------------------------------------------------------------------------
     def _reset_schedule(self) -> None:
         """Event indices from the current sim time (call with the lock held)."""
-        t = self.sim.t
-        self._pub_base, self._pub_k = t, 0
-        self._mark_base, self._mark_k = t, 0
-        self._ctrl_k = int(round(t / self.control_period))
+        self.schedule.reset(self.sim.t)
         self._phase = 'publish'
         self._await_ns = None
         self._anchor()
@@ -124,12 +123,6 @@ class SimulatorNode(Node):
     def _anchor(self) -> None:
         self._wall0, self._sim0 = time.monotonic(), self.sim.t
         self._diag_prev = None
-
-    def _t_pub(self, k):
-        return self._pub_base + k / self.publish_rate
-
-    def _t_mark(self, k):
-        return self._mark_base + k * self.marker_period
 
     # --- stepping thread ------------------------------------------------------------------
     def start(self) -> None:
@@ -166,16 +159,7 @@ class SimulatorNode(Node):
             if self._phase != 'publish':
                 return
             t = self.sim.t
-            pub = t >= self._t_pub(self._pub_k) - EPS
-            mark = t >= self._t_mark(self._mark_k) - EPS
-            ctrl = self.lockstep and t >= self._ctrl_k * self.control_period - EPS
-            while t >= self._t_pub(self._pub_k) - EPS:
-                self._pub_k += 1
-            while t >= self._t_mark(self._mark_k) - EPS:
-                self._mark_k += 1
-            if ctrl:
-                while t >= self._ctrl_k * self.control_period - EPS:
-                    self._ctrl_k += 1
+            pub, mark, ctrl = self.schedule.take_due(t)
             o = self.sim.outputs() if (pub or mark or ctrl) else None
             q = self.sim.solver.q.copy() if mark else None
             if o is not None:
@@ -229,9 +213,7 @@ class SimulatorNode(Node):
                 self._cv.wait(0.05)
                 return
             t = self.sim.t
-            t_next = min(self._t_pub(self._pub_k), self._t_mark(self._mark_k), t + MAX_CHUNK)
-            if self.lockstep:
-                t_next = min(t_next, self._ctrl_k * self.control_period)
+            t_next = self.schedule.next_event(t)
             self.sim.set_hub_torque(self._held_command())
             try:
                 self.sim.advance(t_next)
@@ -332,8 +314,7 @@ class SimulatorNode(Node):
                     self.rtf = value
                     self._anchor()
                 elif name == 'publish_rate':
-                    self._pub_base, self._pub_k = self.sim.t, 1
-                    self.publish_rate = value
+                    self.schedule.set_publish_rate(self.sim.t, value)
                 elif name == 'pause':
                     if self.paused and not value:
                         self._anchor()
@@ -344,66 +325,19 @@ class SimulatorNode(Node):
     # --- diagnostics ----------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
         with self._cv:
-            now, t = time.monotonic(), self.sim.t
-            stats = self.sim.stats()
-            o = self.last_outputs
-            prev, self._diag_prev = self._diag_prev, (now, t, stats, self.rejected)
-            failure, paused, rtf = self.failure, self.paused, self.rtf
-            waiting = self._phase == 'await'
             command_state = ('lockstep' if self.lockstep else 'none' if self._command_wall is None
                              else 'timed out' if self._timed_out else 'active')
-            held = self._command if command_state in ('lockstep', 'active') else 0.0
-        values = {'sim_time': f'{t:.6f}', 'requested_real_time_factor': f'{rtf:g}',
-                  'paused': paused, 'lockstep': self.lockstep, 'waiting_for_command': waiting,
-                  'steps': stats['steps'], 'last_step_wall_ms': f"{1e3 * stats['last_step_wall']:.3f}",
-                  'command_state': command_state, 'command_torque': f'{held:.6g}',
-                  'commands_rejected': self.rejected, 'last_rejection': self.last_rejection}
-        level, notes = 'OK', []
-        achieved = None
-        if prev is not None and now > prev[0]:
-            d_steps = stats['steps'] - prev[2]['steps']
-            achieved = (t - prev[1]) / (now - prev[0])
-            values['achieved_real_time_factor'] = f'{achieved:.4f}'
-            if d_steps:
-                values['step_wall_ms'] = \
-                    f"{1e3 * (stats['wall_time'] - prev[2]['wall_time']) / d_steps:.4f}"
-                values['newton_iterations_per_step'] = \
-                    f"{(stats['newton_iterations'] - prev[2]['newton_iterations']) / d_steps:.3f}"
-            if rtf > 0 and not paused and failure is None and achieved < 0.95 * rtf:
-                level = 'WARN'
-                notes.append(f'cannot keep up: achieved real-time factor {achieved:.3f} '
-                             f'< 0.95 x {rtf:g}')
-            if self.rejected > prev[3]:
-                level = 'WARN'
-                notes.append(f'{self.rejected - prev[3]} torque commands rejected')
-        values['newton_iterations'] = stats['newton_iterations']
-        if command_state == 'timed out':
-            level = 'WARN'
-            notes.append('torque command timed out: zero torque')
-        if o is not None:
-            for k in range(self.n):
-                values[f'joint_{k + 1}_latched'] = bool(o.latched[k])
-                lt = o.latch_times[k]
-                values[f'joint_{k + 1}_latch_time'] = 'nan' if math.isnan(lt) else f'{lt:.6f}'
-                if self.cfg[f'joint_{k + 1}.model'] == 'ideal':
-                    values[f'joint_{k + 1}_contact'] = 'ideal joint'
-                else:
-                    pen = o.penetration[k]
-                    values[f'joint_{k + 1}_contact'] = \
-                        f'contact, penetration {pen:.3e} m' if pen > 0 else 'free flight'
-            values['energy'] = f'{o.energy:.9g}'
-            values['yaw'] = f'{o.yaw:.6g}'
-        if failure is not None:
-            level = 'ERROR'
-            values['failure_time'] = f'{failure[0]:.6f}'
-            values['failure_reason'] = failure[1]
-            reason = failure[1]
-            if reason.startswith('solver failed at t = '):     # SolverError names the time
-                reason = reason.split(': ', 1)[-1]
-            notes = [f'solver failure at t = {failure[0]:.6f} s: {reason}']
-        message = '; '.join(notes) if notes else ('paused' if paused else 'running')
+            snap = NodeSnapshot(
+                wall=time.monotonic(), t=self.sim.t, stats=self.sim.stats(),
+                outputs=self.last_outputs, failure=self.failure, paused=self.paused,
+                rtf=self.rtf, lockstep=self.lockstep, waiting=self._phase == 'await',
+                command_state=command_state,
+                held=self._command if command_state in ('lockstep', 'active') else 0.0,
+                rejected=self.rejected, last_rejection=self.last_rejection)
+            prev, self._diag_prev = self._diag_prev, snap
+        level, message, values = diagnostic_status(snap, prev, self._joint_models)
         try:
-            self.pub_diag.publish(rm.diagnostics(rm.stamp(t), level, message, values))
+            self.pub_diag.publish(rm.diagnostics(rm.stamp(snap.t), level, message, values))
         except Exception:   # context already shut down
             pass
 
