@@ -70,6 +70,7 @@ class ClearanceJoint:
     def __init__(self, joint: int, bearing_port, journal_port, params: ClearanceParams):
         self.joint = int(joint)
         self.params = params
+        self.ports = (bearing_port, journal_port)
         idx = []
         for p in (bearing_port, journal_port):
             for arr in (p.pos, p.dir_plus, p.dir_minus if p.dir_minus is not None else []):

@@ -9,10 +9,12 @@ when the fast path cannot serve the configuration) it returns the plain
 would have left behind (model.theta_ref, model.yaw_ref, latch engagement, latch times,
 wall time).
 
-The fast path serves ideal joints with rigid or flexible panels, springs, cable loop,
-latches, hub torque command and PD, fixed-dt stepping (``solver.step_control`` fixed/auto).
-It does not (yet) serve clearance joints, structural damping of the panels, or
-error-controlled stepping: those configurations run the numpy path, with a logged notice.
+The fast path serves ideal and clearance joints (``kernel_clearance.py``) with rigid or
+flexible panels, springs, cable loop, latches, hub torque command and PD, fixed-dt and
+error-controlled stepping (``solver.step_control``, ``stepping.py``). It does not (yet)
+serve structural damping of the panels: that runs the numpy path, with a logged notice.
+The clearance joints' onset state, impact counts and peak forces live in arrays during a
+compiled call and are copied to and from the ``ClearanceJoint`` objects around it.
 
 ``solver.jacobian_reuse`` (steps; 0 = full Newton): see ``kernels.py``.
 
@@ -61,13 +63,8 @@ def numba_available() -> bool:
 
 def fast_path_unsupported(cfg) -> str | None:
     """Why the numba path cannot run this configuration (None: it can)."""
-    joints = [k for k in range(1, cfg.n_panels + 1) if cfg.joint(k, 'model') == 'clearance']
-    if joints:
-        return f'clearance joints {joints} are not in the numba path yet'
     if cfg['panels.model'] == 'flexible' and cfg['panels.damping'] != 0.0:
         return 'structural damping of flexible panels is not in the numba path yet'
-    if cfg.get('solver.step_control', 'fixed') == 'error':
-        return "solver.step_control = 'error' is not in the numba path yet"
     return None
 
 
@@ -112,8 +109,54 @@ def _directions(D: np.ndarray) -> np.ndarray:
     return out
 
 
+def _port_indices(port) -> list:
+    """(+x, +y, -x, -y) coordinate indices of a port's direction, -1 where absent."""
+    minus = [-1, -1] if port.dir_minus is None else [int(i) for i in port.dir_minus]
+    return [int(i) for i in port.dir_plus] + minus
+
+
+def clearance_arrays(model):
+    """(cl_pos, cl_dir, cl_par, cl_state, cl_out) of kernel_clearance.py."""
+    cs = model.contacts
+    pos = np.zeros((len(cs), 4), np.int64)
+    dirs = np.zeros((len(cs), 8), np.int64)
+    par = np.zeros((len(cs), 8))
+    for c, joint in enumerate(cs):
+        b, j = joint.ports
+        pos[c] = [int(i) for i in b.pos] + [int(i) for i in j.pos]
+        dirs[c] = _port_indices(b) + _port_indices(j)
+        p = joint.params
+        par[c] = (p.R_j, p.R_b, p.K, p.C_e, p.c_f, p.v_0, p.v_1, p.delta_dot_minus_floor)
+    return pos, dirs, par, np.zeros((len(cs), 4)), np.zeros((len(cs), 4))
+
+
+def contacts_to_arrays(model, state, out, peak=None) -> None:
+    """Copy the ClearanceJoint objects' onset state and outputs into the kernel arrays."""
+    for c, joint in enumerate(model.contacts):
+        s = joint.state
+        ddm = s.delta_dot_minus
+        state[c] = (1.0 if s.in_contact else 0.0, np.nan if ddm is None else ddm,
+                    s.prev_delta, s.prev_delta_dot)
+        out[c, :3] = (joint.normal_force, joint.penetration, joint.n_impacts)
+        if peak is not None:
+            out[c, 3] = peak[joint.joint - 1]
+
+
+def contacts_from_arrays(model, state, out, peak=None) -> None:
+    """The inverse of :func:`contacts_to_arrays` after a compiled call."""
+    for c, joint in enumerate(model.contacts):
+        s = joint.state
+        s.in_contact = bool(state[c, 0])
+        s.delta_dot_minus = float(state[c, 1]) if s.in_contact else None
+        s.prev_delta, s.prev_delta_dot = float(state[c, 2]), float(state[c, 3])
+        joint.normal_force, joint.penetration = float(out[c, 0]), float(out[c, 1])
+        joint.n_impacts = int(out[c, 2])
+        if peak is not None:
+            peak[joint.joint - 1] = out[c, 3]
+
+
 def build_arrays(model, pos=None, kl=None, ku=None, pd_override=None, coupled=True):
-    """kernels.FastArrays of a SpacecraftModel (ideal joints)."""
+    """kernels.FastArrays of a SpacecraftModel."""
     from .kernels import FastArrays
     chain = model.chain
     n, m = model.n, model.n_constraints
@@ -157,7 +200,9 @@ def build_arrays(model, pos=None, kl=None, ku=None, pd_override=None, coupled=Tr
         hub_par=np.array([1.0 if pd else 0.0, hub.kp, hub.kd, hub.yaw_ref], float),
         beam_start=np.array(starts, np.int64), n_el=int(n_el), gw=gw,
         gdS=np.ascontiguousarray(gdS), EA=float(EA),
-        pos=np.asarray(pos, np.int64), kl=int(kl), ku=int(ku), coupled=bool(coupled))
+        pos=np.asarray(pos, np.int64), kl=int(kl), ku=int(ku), coupled=bool(coupled),
+        **dict(zip(('cl_pos', 'cl_dir', 'cl_par', 'cl_state', 'cl_out'), clearance_arrays(model))),
+        max_pen=float(model.cfg['solver.max_penetration']))
 
 
 def matrix_pattern(model, coupling: bool = True) -> np.ndarray:
@@ -182,6 +227,11 @@ def matrix_pattern(model, coupling: bool = True) -> np.ndarray:
         assemble(P2, W, q, v, a, mu, 1e-8, 1e-4, theta_ref, 0.0, np.ones(len(theta_ref), bool),
                  1.0, r, J, True, coupling)
         pattern |= J != 0.0
+    for joint in model.contacts:      # a clearance joint couples everything its ports touch
+        b, j = joint.ports
+        idx = [i for i in (list(b.pos) + list(j.pos) + _port_indices(b) + _port_indices(j))
+               if i >= 0]
+        pattern[np.ix_(idx, idx)] = True
     return pattern | pattern.T
 
 
@@ -231,7 +281,7 @@ class FastNewmark(NewmarkBeta):
         self.n_solves = 0
 
     # state exchange with the numpy objects --------------------------------------------
-    def _arrays(self):
+    def _arrays(self, peak=None):
         for name in ('q', 'v', 'a', 'lam'):
             arr = getattr(self, name)
             if not (isinstance(arr, np.ndarray) and arr.dtype == float and arr.flags.c_contiguous):
@@ -241,8 +291,9 @@ class FastNewmark(NewmarkBeta):
         self._t[0] = self.t
         self._yaw[0] = m.yaw_ref
         self._engaged = m.latches.engaged.astype(bool)
+        contacts_to_arrays(m, self.P.cl_state, self.P.cl_out, peak)
 
-    def _sync_back(self):
+    def _sync_back(self, peak=None):
         m = self.model
         self.t = float(self._t[0])
         m.yaw_ref = float(self._yaw[0])
@@ -251,6 +302,7 @@ class FastNewmark(NewmarkBeta):
         self.n_steps, self.n_iterations, self.n_factorizations, self.n_failed = (
             int(c[0]), int(c[1]), int(c[2]), int(c[3]))
         self.n_solves = int(c[4])
+        contacts_from_arrays(m, self.P.cl_state, self.P.cl_out, peak)
 
     def step(self, h: float):
         """One step (the NewmarkBeta interface; Simulation's numpy loop may call it)."""
@@ -269,28 +321,42 @@ class FastNewmark(NewmarkBeta):
                           f't = {self.t + h:.6g} s (h = {h:.3g} s)', -it)
 
     def advance_simulation(self, sim, t_target: float) -> None:
-        """Simulation.advance(t_target) in one compiled call."""
-        from .simulation import SolverError
-        self._arrays()
-        m = self.model
+        """Simulation.advance(t_target) in one compiled call (with sim.stepper's error
+        control when it has one)."""
+        from .simulation import SolverError, penetration_message
+        self._arrays(sim.peak_contact_force)
+        m, P, k = self.model, self.P, self._k
         steps0 = self._counters[0]
+        args = (self.beta, self.gamma, self.tol, self.max_iter, self.reuse, self._t, self.q,
+                self.v, self.a, self.lam, m.theta_ref, self._yaw, self._engaged,
+                float(m.hub_torque.command), sim.latch_times, self._LU, self._piv, self._meta,
+                self._counters)
+        st = sim.stepper
         t0 = time.perf_counter()
-        status = self._k.advance(self.P, self.W, float(t_target), float(sim.cfg['dt']), self.beta,
-                                 self.gamma, self.tol, self.max_iter, self.reuse, self._t,
-                                 self.q, self.v, self.a, self.lam, m.theta_ref, self._yaw,
-                                 self._engaged, float(m.hub_torque.command), sim.latch_times,
-                                 self._LU, self._piv, self._meta, self._counters)
+        if st is None:
+            status = k.advance(P, self.W, float(t_target), float(sim.cfg['dt']), *args)
+        else:
+            ctl = np.array([st.h_next, float(st.n_rejected), st.h_smallest, st.h_prev])
+            a_prev = np.ascontiguousarray(st.a_prev, float)
+            status = k.advance_controlled(P, self.W, float(t_target), st.h_max, st.tol,
+                                          st.h_min, *args, ctl, a_prev)
+            st.h_next, st.n_rejected, st.h_smallest = float(ctl[0]), int(ctl[1]), float(ctl[2])
+            st.h_prev, st.a_prev = float(ctl[3]), a_prev
         wall = time.perf_counter() - t0
-        self._sync_back()
+        self._sync_back(sim.peak_contact_force)
         n = int(self._counters[0] - steps0)
         sim.wall_time += wall
         if n:
             sim.last_step_wall = wall / n        # mean over this call's steps
         if status == 1:
             raise SolverError(f'solver failed at t = {self.t:.6f} s: Newton did not converge '
-                              f'(after {self._k.MAX_HALVINGS} step halvings)', self.t)
+                              f'(after {k.MAX_HALVINGS} step halvings)', self.t)
         if status == 2:
             raise SolverError(f'solver failed at t = {self.t:.6f} s: non-finite state', self.t)
+        if status == 3:
+            c = m.contacts[int(self.W.cJ[0, 0])]
+            raise SolverError(penetration_message(self.t, c.joint, c.penetration,
+                                                  sim.cfg['solver.max_penetration']), self.t)
 
 
 def warm_up() -> float:

@@ -26,11 +26,14 @@ FastArrays = namedtuple('FastArrays', [
     'pos',                                      # coordinate/constraint -> matrix row/column
     'kl', 'ku',                                 # band widths of the ordered matrix
     'coupled',                                  # matrix keeps the off-diagonal joint terms
+    'cl_pos', 'cl_dir', 'cl_par',               # clearance joints (kernel_clearance.py)
+    'cl_state', 'cl_out',                       # their mutable onset state and outputs
+    'max_pen',                                  # solver.max_penetration [m]
 ])
 
 Work = namedtuple('Work', ['Q', 'theta', 'gcol', 'gval', 'theta_dot', 'tau', 'dtau', 'dtau_v',
                            'wm', 'Ke', 'base', 'v_base', 'dq', 'mu', 'qn', 'an', 'vn', 'r', 'rp',
-                           'theta_new'])
+                           'theta_new', 'cJ', 's_q', 's_v', 's_a', 's_lam'])
 
 
 def make_work(n, m, k, n_dir):
@@ -38,7 +41,7 @@ def make_work(n, m, k, n_dir):
     f = np.zeros
     return Work(f(n), f(k), np.zeros((k, 8), np.int64), f((k, 8)), f(k), f(k), f((k, k)),
                 f(k), f(n_dir), f((8, 8)), f(n), f(n), f(n), f(m), f(n), f(n), f(n), f(n + m),
-                f(n + m), f(k))
+                f(n + m), f(k), f((4, 10)), f(n), f(n), f(n), f(m))
 
 
 _DSGN = np.array([1.0, 1.0, -1.0, -1.0])

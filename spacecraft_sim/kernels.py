@@ -40,6 +40,8 @@ import numpy as np
 from numba import njit
 
 from .banded import band_lu, band_solve
+from .kernel_clearance import accept_contacts, add_contacts, contact_error
+from .stepping import GROW, SAFETY, SHRINK
 from .kernel_forces import (FastArrays, Work, assemble, hub_yaw, joint_angles,  # noqa: F401
                             make_work)
 
@@ -83,6 +85,10 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, th
             sig += 2.0 ** k
             if abs(theta_ref[k] - P.lat_angle[k]) > P.lat_par[4]:
                 sig += 2.0 ** (k + k_j)
+    n_c = P.cl_pos.shape[0]
+    for c in range(n_c):                 # clearance joints in contact
+        if P.cl_state[c, 0] != 0.0:
+            sig += 2.0 ** (2 * k_j + c)
     refactor = True
     if reuse > 0 and meta[0] != 0.0 and meta[1] < reuse and \
             abs(h - meta[2]) <= H_CHANGE * h and meta[3] == sig:
@@ -98,6 +104,8 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, th
             vn[i] = v_base[i] + gh * an[i]
         assemble(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged, command, r, LU,
                  refactor, P.coupled)
+        if n_c > 0:
+            add_contacts(P, W, qn, vn, bh2, gh, r, LU, refactor)
         fresh = refactor
         if refactor:
             ok = band_lu(LU, P.kl, P.ku, piv)
@@ -156,50 +164,131 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, th
 
 
 @njit(cache=True, error_model='numpy')
+def _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, theta_ref, yaw_ref,
+              engaged, command, LU, piv, meta, counters):
+    """newmark_step; with a kept matrix (reuse > 0) a failure is retried with full Newton."""
+    if newmark_step(P, W, h, beta, gamma, tol, min(max_iter, MAX_ITER_MODIFIED) if reuse > 0
+                    else max_iter, reuse, t, q, v, a, lam, theta_ref, yaw_ref, engaged, command,
+                    LU, piv, meta, counters) > 0:
+        return True
+    return reuse > 0 and newmark_step(P, W, h, beta, gamma, tol, max_iter, 0, t, q, v, a, lam,
+                                      theta_ref, yaw_ref, engaged, command, LU, piv, meta,
+                                      counters) > 0
+
+
+@njit(cache=True, error_model='numpy')
+def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times):
+    """SpacecraftModel.accept + the checks of Simulation._step after an accepted step of h:
+    0 ok, 2 non-finite state, 3 penetration beyond P.max_pen (W.cJ[0, 0] = joint index)."""
+    for i in range(len(q)):
+        if not np.isfinite(q[i]):
+            return 2
+    theta_new = W.theta_new
+    joint_angles(P, q, theta_ref, theta_new)
+    yaw_ref[0] = hub_yaw(P, q, yaw_ref[0])
+    if P.cl_pos.shape[0] > 0:
+        worst, deepest = accept_contacts(P, W, q, v)
+        if deepest > P.max_pen:
+            W.cJ[0, 0] = worst
+            return 3
+    for k in range(len(theta_ref)):
+        if not engaged[k] and theta_new[k] >= P.lat_angle[k]:
+            engaged[k] = True
+            th0, th1 = theta_ref[k], theta_new[k]
+            frac = (P.lat_angle[k] - th0) / (th1 - th0) if th1 != th0 else 1.0
+            latch_times[k] = t[0] - h + h * min(max(frac, 0.0), 1.0)
+        theta_ref[k] = theta_new[k]
+    return 0
+
+
+@njit(cache=True, error_model='numpy')
 def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, theta_ref,
             yaw_ref, engaged, command, latch_times, LU, piv, meta, counters):
     """Simulation.advance + Simulation._step + SpacecraftModel.accept in one loop.
     Returns 0 on success, 1 if a step failed after MAX_HALVINGS halvings, 2 if the state
-    went non-finite; t[0] is then the time reached."""
-    k_j = len(theta_ref)
+    went non-finite, 3 if a penetration exceeded P.max_pen; t[0] is then the time reached."""
     remaining = t_target - t[0]
     if remaining <= 1e-6 * dt:
         if remaining > 0.0:
             t[0] = t_target
         return 0
-    theta_new = W.theta_new
     while remaining > 1e-6 * dt:
         n_steps = max(1, math.ceil(remaining / dt - 1e-6))
         h = remaining / n_steps
         ok = False
         for _ in range(MAX_HALVINGS + 1):
-            if newmark_step(P, W, h, beta, gamma, tol,
-                            min(max_iter, MAX_ITER_MODIFIED) if reuse > 0 else max_iter,
-                            reuse, t, q, v, a, lam, theta_ref, yaw_ref, engaged, command, LU,
-                            piv, meta, counters) > 0:
-                ok = True
-                break
-            # modified Newton failed: the same step with full Newton before halving it
-            if reuse > 0 and newmark_step(P, W, h, beta, gamma, tol, max_iter, 0, t, q, v, a,
-                                          lam, theta_ref, yaw_ref, engaged, command, LU, piv,
-                                          meta, counters) > 0:
+            if _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam,
+                         theta_ref, yaw_ref, engaged, command, LU, piv, meta, counters):
                 ok = True
                 break
             h /= 2.0
         if not ok:
             return 1
-        for i in range(len(q)):
-            if not np.isfinite(q[i]):
-                return 2
-        joint_angles(P, q, theta_ref, theta_new)
-        yaw_ref[0] = hub_yaw(P, q, yaw_ref[0])
-        for k in range(k_j):
-            if not engaged[k] and theta_new[k] >= P.lat_angle[k]:
-                engaged[k] = True
-                th0, th1 = theta_ref[k], theta_new[k]
-                frac = (P.lat_angle[k] - th0) / (th1 - th0) if th1 != th0 else 1.0
-                latch_times[k] = t[0] - h + h * min(max(frac, 0.0), 1.0)
-            theta_ref[k] = theta_new[k]
+        status = _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times)
+        if status != 0:
+            return status
         remaining = t_target - t[0]
+    t[0] = t_target
+    return 0
+
+
+
+
+@njit(cache=True, error_model='numpy')
+def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, max_iter, reuse,
+                       t, q, v, a, lam, theta_ref, yaw_ref, engaged, command, latch_times, LU,
+                       piv, meta, counters, ctl, a_prev):
+    """stepping.ErrorControlledStepper.advance + Simulation._step in one loop: local-error
+    control on the clearance joints' eccentricities (see stepping.py).
+    ctl = [next step, rejected steps, smallest step, previous step (0: none)], a_prev: the
+    previous step's initial acceleration; returns as :func:`advance`."""
+    h_min = min(h_min, h_max)
+    eps = 1e-6 * h_max
+    while t_target - t[0] > eps:
+        rem = t_target - t[0]
+        h = min(ctl[0], h_max)
+        truncated = rem < h * (1.0 + 1e-9) or rem < 2.0 * h
+        if rem < h * (1.0 + 1e-9):
+            h = rem
+        elif rem < 2.0 * h:
+            h = 0.5 * rem
+        propose = -1.0
+        for _ in range(MAX_HALVINGS + 1):
+            hh = h                           # a Newton failure halves h, not hh
+            while True:                      # ErrorControlledStepper.step
+                W.s_q[:] = q
+                W.s_v[:] = v
+                W.s_a[:] = a
+                W.s_lam[:] = lam
+                t0 = t[0]
+                if not _try_step(P, W, hh, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam,
+                                 theta_ref, yaw_ref, engaged, command, LU, piv, meta, counters):
+                    break
+                err = contact_error(P, a_prev, ctl[3], W.s_a, a, hh)
+                ratio = SAFETY * (err_tol / err) ** (1.0 / 3.0) if err > 0.0 else GROW
+                if err <= err_tol or hh <= h_min * (1.0 + 1e-9):
+                    propose = min(h_max, max(h_min, hh * min(GROW, max(SHRINK, ratio))))
+                    ctl[2] = min(ctl[2], hh)
+                    a_prev[:] = W.s_a
+                    ctl[3] = hh
+                    break
+                t[0] = t0
+                q[:] = W.s_q
+                v[:] = W.s_v
+                a[:] = W.s_a
+                lam[:] = W.s_lam
+                counters[0] -= 1
+                ctl[1] += 1.0
+                hh = max(h_min, hh * max(SHRINK, min(ratio, 0.9)))
+            if propose > 0.0:
+                h = hh
+                break
+            h /= 2.0
+        if propose <= 0.0:
+            return 1
+        status = _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times)
+        if status != 0:
+            return status
+        ctl[0] = max(propose, ctl[0]) if truncated else propose
     t[0] = t_target
     return 0

@@ -22,6 +22,11 @@ from .stepping import make_stepper
 MAX_HALVINGS = 6
 
 
+def penetration_message(t: float, joint: int, penetration: float, limit: float) -> str:
+    return (f'solver failed at t = {t:.6f} s: penetration of joint {joint} is '
+            f'{penetration:.3e} m, beyond solver.max_penetration = {limit:g} m')
+
+
 class SolverError(RuntimeError):
     """The solver cannot continue (no convergence after step reduction, NaN, bound exceeded)."""
 
@@ -87,10 +92,10 @@ class Simulation:
 
         A remainder below 1e-6 dt (round-off of the time sum) is absorbed by snapping the
         clock: a step that short would divide by beta h^2 ~ 1e-23 in the acceleration."""
+        if hasattr(self.solver, 'advance_simulation'):     # numba backend: the loops, compiled
+            return self.solver.advance_simulation(self, t_target)
         if self.stepper is not None:
             return self.stepper.advance(self, t_target)
-        if hasattr(self.solver, 'advance_simulation'):     # numba backend: the loop below, compiled
-            return self.solver.advance_simulation(self, t_target)
         dt = self.cfg['dt']
         remaining = t_target - self.t
         if remaining <= 1e-6 * dt:
@@ -121,9 +126,8 @@ class Simulation:
         new = m.accept(s.t, s.q, s.v)
         for c in m.contacts:
             if c.penetration > self.cfg['solver.max_penetration']:
-                raise SolverError(f'solver failed at t = {s.t:.6f} s: penetration of joint '
-                                  f'{c.joint} is {c.penetration:.3e} m, beyond solver.max_penetration'
-                                  f' = {self.cfg["solver.max_penetration"]:g} m', s.t)
+                raise SolverError(penetration_message(s.t, c.joint, c.penetration,
+                                                      self.cfg['solver.max_penetration']), s.t)
         for k in np.flatnonzero(new):
             th0, th1, thl = theta_before[k], m.theta_ref[k], m.latches.angle[k]
             frac = (thl - th0) / (th1 - th0) if th1 != th0 else 1.0

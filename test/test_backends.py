@@ -136,14 +136,74 @@ def test_outputs_work_on_the_fast_path():
 
 
 def test_unsupported_configurations_fall_back_to_numpy(caplog):
-    cfg = load_config('config/flexible_clearance.yaml', {'solver.backend': 'numba'})
-    with caplog.at_level('WARNING'):
-        sim = Simulation(cfg)
-    assert type(sim.solver) is NewmarkBeta
-    assert 'clearance' in caplog.text
     damped = load_config('config/flexible_ideal.yaml', {'solver.backend': 'numba',
                                                         'panels.damping': 1e-4})
-    assert type(Simulation(damped).solver) is NewmarkBeta
+    with caplog.at_level('WARNING'):
+        sim = Simulation(damped)
+    assert type(sim.solver) is NewmarkBeta
+    assert 'damping' in caplog.text
+
+
+@pytest.mark.parametrize('scenario', ['rigid_clearance', 'flexible_clearance'])
+def test_clearance_contact_forces_and_jacobians_match_numpy(scenario):
+    """kernel_clearance.add_contacts against ClearanceJoint.add_forces (whose Jacobian
+    test_clearance_joint.py checks by finite differences) at random states in contact,
+    onset and sustained."""
+    from spacecraft_sim import kernel_clearance, kernels
+    from spacecraft_sim.fast_model import build_arrays, contacts_to_arrays
+    cfg = load_config(f'config/{scenario}.yaml', {'solver.backend': 'numpy',
+                                                  'panels.elements': 2})
+    m = Simulation(cfg).model
+    P = build_arrays(m)
+    W = kernels.make_work(m.n, m.n_constraints, len(P.ang_a), P.dir_idx.shape[0])
+    N = m.n + m.n_constraints
+    rng = np.random.default_rng(1)
+    checked = 0
+    for trial in range(24):
+        q, v = m.chain.q0.copy(), 0.3 * rng.standard_normal(m.n)
+        for c in m.contacts:       # journal 2-20 um beyond the clearance, random direction
+            b, j = c.ports
+            ang = rng.uniform(0.0, 2.0 * np.pi)
+            q[j.pos] = q[b.pos] + (c.params.c + rng.uniform(2e-6, 2e-5)) * np.array(
+                [np.cos(ang), np.sin(ang)])
+            c.state.in_contact = trial % 3 == 0
+            c.state.delta_dot_minus = 0.2 if c.state.in_contact else None
+            c.state.prev_delta = -1e-6 if trial % 2 else -np.inf
+            c.state.prev_delta_dot = 0.01
+        Q, Kq, Cv = np.zeros(m.n), np.zeros((m.n, m.n)), np.zeros((m.n, m.n))
+        for c in m.contacts:
+            c.add_forces(q, v, Q, Kq, Cv)
+        if not np.any(Q):
+            continue
+        contacts_to_arrays(m, P.cl_state, P.cl_out)
+        for bh2, gh, ref in ((1.0, 0.0, Kq), (0.0, 1.0, Cv)):
+            r, J = np.zeros(N), np.zeros((N, N))
+            kernel_clearance.add_contacts(P, W, q, v, bh2, gh, r, J, True)
+            if bh2:
+                assert np.max(np.abs(r[:m.n] + Q)) <= 1e-12 * np.max(np.abs(Q))
+            assert np.max(np.abs(J[:m.n, :m.n] + ref)) <= 1e-12 * np.max(np.abs(ref))
+        checked += 1
+    assert checked >= 12
+
+
+@pytest.mark.parametrize('scenario', ['rigid_clearance', 'flexible_clearance'])
+def test_clearance_runs_match_numpy(scenario):
+    """Error-controlled stepping through clearance impacts, both backends. Round-off
+    differences are amplified at every impact (the rattle of a journal in its clearance is
+    sensitive to its initial state in any integrator), so the runs agree to 1e-12 only
+    through the first impacts and to 1e-6 over 0.1 s, with the same steps, rejected
+    steps and impact counts."""
+    out = pair(scenario, {'panels.elements': 2}, 0.1, sample=0.001)
+    (s0, r0), (s1, r1) = out['numpy'], out['numba']
+    before = r0[:, 0] <= 0.01
+    assert np.max(np.abs(r0[before] - r1[before])) <= 1e-12
+    assert np.max(np.abs(r0 - r1)) <= 1e-6
+    assert s0.solver.n_steps == s1.solver.n_steps
+    assert s0.stepper.n_rejected == s1.stepper.n_rejected > 0
+    assert [c.n_impacts for c in s0.model.contacts] == [c.n_impacts for c in s1.model.contacts]
+    assert all(c.n_impacts >= 1 for c in s1.model.contacts)   # every joint struck
+    # the peaks come after the first impacts, where the states already differ by ~1e-9
+    np.testing.assert_allclose(s0.peak_contact_force, s1.peak_contact_force, rtol=1e-4)
 
 
 def test_longer_chains_match_numpy():
