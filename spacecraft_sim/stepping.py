@@ -6,11 +6,20 @@ the impacts nor the instants of contact onset.  Strategy: adaptive Newmark with 
 error estimate, measured where the stiffness is.
 
 * Estimate (Zienkiewicz & Xie 1991): the Newmark displacement update with beta = 1/4 has
-  the local truncation error  e = (beta - 1/6) h^2 (a_(n+1) - a_n) = h^2 (a_(n+1) - a_n) / 12,
-  a by-product of every step.  It is measured on the eccentricity d = r_journal - r_bearing
-  of every clearance joint (the contact's only geometric input): err = max_k |S_k e|_2.
-  Smooth phases (free flight in the clearance, light sustained contact) give tiny
-  estimates and run at dt; impacts and onsets give large ones and the step shrinks.
+  the local truncation error  e = (beta - 1/6) h^2 (a_(n+1) - a_n) = h^3 a''' / 12.
+  The trapezoidal rule (beta = 1/4, gamma = 1/2, pinned by the spec) does not damp the
+  spurious alternating mode of the accelerations, a_(n+1) = -a_n + (smooth), which every
+  impact excites and which leaves q and v untouched (they depend on a_n + a_(n+1) only).
+  Measured on a_(n+1) - a_n, that mode made the error estimate stay near the tolerance
+  after the first latch-stop impacts, and the step shrank to ~1e-6 s and below for good
+  (the rigid_clearance run stalled at t = 10.59 s).  So the jerk is taken from the step
+  means of a, which the mode does not enter:  a''' ~ 2 (a_(n+1) - a_(n-1)) / (h_n + h_(n-1)),
+      e = h_n^3 (a_(n+1) - a_(n-1)) / (6 (h_n + h_(n-1)))
+  (the first step, without history, uses h^2 (a_(n+1) - a_n) / 12).  It is measured on the
+  eccentricity d = r_journal - r_bearing of every clearance joint (the contact's only
+  geometric input): err = max_k |S_k e|_2.  Smooth phases (free flight in the clearance,
+  light sustained contact) give tiny estimates and run at dt; impacts and onsets give
+  large ones and the step shrinks.
 * Control: accept if err <= tol (``solver.error_tolerance``, metres); otherwise restore the
   solver state and retry.  Next step h * clip(0.9 (tol/err)^(1/3), 0.2, 2), never above
   ``dt`` nor below ``solver.min_step`` (a step at the minimum is accepted regardless).
@@ -43,9 +52,16 @@ class ErrorControlledStepper:
             S[:, c.idx] = c.S_rel
             rows.append(S)
         self.S = np.vstack(rows) if rows else np.zeros((0, model.n))
+        self.a_prev = np.zeros(model.n)     # a_(n-1) of the last accepted step
+        self.h_prev = 0.0                   # its step (0: no history yet)
 
     def error(self, a0: np.ndarray, a1: np.ndarray, h: float) -> float:
-        e = (self.S @ (a1 - a0)).reshape(-1, 2) * (h * h / 12.0)
+        """Local error estimate of the step a0 = a_n -> a1 = a_(n+1) of size h (see above)."""
+        if self.h_prev > 0.0:
+            da, scale = a1 - self.a_prev, h ** 3 / (6.0 * (h + self.h_prev))
+        else:
+            da, scale = a1 - a0, h * h / 12.0
+        e = (self.S @ da).reshape(-1, 2) * scale
         return float(np.max(np.hypot(e[:, 0], e[:, 1]))) if len(e) else 0.0
 
     def step(self, solver, h: float):
@@ -60,6 +76,7 @@ class ErrorControlledStepper:
             if err <= self.tol or h <= self.h_min * (1.0 + 1e-9):
                 self._propose = min(self.h_max, max(self.h_min, h * min(GROW, max(SHRINK, ratio))))
                 self.h_smallest = min(self.h_smallest, h)
+                self.a_prev, self.h_prev = snap[3], h
                 result.h = h
                 return result
             solver.t, solver.q, solver.v, solver.a, solver.lam = snap
