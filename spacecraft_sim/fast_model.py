@@ -368,7 +368,8 @@ def warm_up() -> float:
     if not numba_available():
         return 0.0
     for over in ({'panels.model': 'rigid'}, {'panels.model': 'flexible', 'panels.elements': 1,
-                                               'control.mode': 'pd'}):
+                                               'control.mode': 'pd'},
+                 {'panels.model': 'rigid', 'joint_1.model': 'clearance'}):
         for reuse in (0, 5):
             cfg = load_config(None, {**over, 'solver.backend': 'numba',
                                      'solver.jacobian_reuse': reuse})

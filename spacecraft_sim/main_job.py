@@ -1,6 +1,6 @@
 """The main job: simulator + PD controller + recorder on a scenario, closed loop over DDS.
 
-``python -m spacecraft_sim main [--config config/flexible_ideal.yaml] [--duration 24]
+``python -m spacecraft_sim main [--config config/flexible_clearance.yaml] [--duration 24]
 [--real-time-factor 0] [--output bags/NAME]`` starts the three nodes as separate processes
 (the way ``ros2 run`` would), lets the simulator run only once the recorder has subscribed
 to its topics (it starts paused, then ``~/pause`` releases it), stops everything when the
@@ -160,9 +160,8 @@ def run(args) -> int:
 
 def add_parser(sub) -> None:
     p = sub.add_parser('main', help='run simulator + PD controller + recorder (the main job)')
-    # flexible_clearance is the paper's main model, but its clearance joints run on the numpy
-    # path only (hours for 24 s); the default is the flexible model the numba path covers.
-    p.add_argument('--config', default=str(ROOT / 'config' / 'flexible_ideal.yaml'))
+    p.add_argument('--config', default=str(ROOT / 'config' / 'flexible_clearance.yaml'),
+                   help="scenario (default: the paper's main model, flexible_clearance)")
     p.add_argument('--duration', type=float, default=24.0, help='simulated seconds')
     p.add_argument('--real-time-factor', type=float, default=0.0,
                    help='pacing of the simulator (0 = as fast as possible)')

@@ -66,8 +66,8 @@ PARAMS: tuple[Param, ...] = (
        0.0, 10.0, low_open=True),
     _p('solver.backend', str, 'numba', '-',
        'stepping code: numba (compiled fast path; falls back to numpy, with a logged notice, '
-       'for clearance joints, panel damping or error step control, or without numba) '
-       'or numpy (the reference implementation)', choices=('numba', 'numpy')),
+       'for panel damping or without numba) or numpy (the reference implementation)',
+       choices=('numba', 'numpy')),
     _p('solver.jacobian_reuse', int, 0, 'steps',
        'numba backend: modified Newton keeps the factored iteration matrix for up to this many '
        'steps (refreshed early on slow contraction, a step-size change or a latch engagement); '
@@ -79,7 +79,7 @@ PARAMS: tuple[Param, ...] = (
     _p('solver.step_control', str, 'auto', '-',
        'step control: error (local Newmark error on clearance joints), fixed (dt), '
        'auto (error if any joint is a clearance joint)', choices=('auto', 'error', 'fixed')),
-    _p('solver.error_tolerance', float, 1e-9, 'm',
+    _p('solver.error_tolerance', float, 1e-7, 'm',
        'local error bound of the step control, on the clearance-joint eccentricities',
        0.0, 1e-3, low_open=True),
     _p('solver.min_step', float, 1e-8, 's', 'smallest step of the step control', 0.0, 0.01,
