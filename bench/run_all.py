@@ -124,7 +124,7 @@ def main(argv=None) -> None:
     ap.add_argument('--one', help=argparse.SUPPRESS)
     ap.add_argument('--scenarios', default='rigid_ideal,flexible_ideal,flexible_clearance')
     ap.add_argument('--clearance-span', type=float, default=None,
-                    help='span of the flexible_clearance run (numpy path; default 0.2 s quick, 1 s)')
+                    help='span of the numba clearance runs (default: the span of the others)')
     ap.add_argument('--dt', default='', help='extra modified-Newton runs at these steps, '
                     'e.g. 5e-4,1e-3 (accuracy still against the dt = 2e-5 reference)')
     args = ap.parse_args(argv)
@@ -159,10 +159,14 @@ def main(argv=None) -> None:
         if not clearance:
             ref = reference(scen, T, 2e-5)
         for label, over, span in variants:
-            if clearance:
-                if 'banded LU (RCM)' in label or 'dense' in label:
+            if clearance:           # error-controlled steps; see clearance_convergence.py
+                if 'dense' in label:
                     continue
-                span = args.clearance_span or (0.2 if args.quick else 1.0)
+                if 'modified' in label:  # contact stiffness changes every step: reuse little
+                    over = {**over, 'solver.jacobian_reuse': 5}
+                    label = label.replace(f'reuse {reuse}', 'reuse 5')
+                if 'numpy' not in label:
+                    span = args.clearance_span or T
             spec = {'scenario': scen, 'duration': span, 'overrides': over}
             if 'dense' in label:
                 spec['dense'] = True
@@ -188,7 +192,9 @@ def main(argv=None) -> None:
             f'{load0[0]:.1f} at start, {load1[0]:.1f} at end (other sessions were running tests '
             'concurrently: wall-clock factors are pessimistic, CPU-time factors are closer to an '
             'idle core). Every run is one single-threaded process; dt = 2e-4 s unless stated.',
-            '', 'Accuracy is against a dt = 2e-5 run (numba, full Newton) of the same scenario.',
+            '', 'Accuracy is against a dt = 2e-5 run (numba, full Newton) of the same scenario;',
+            'for the clearance scenarios (error-controlled steps, dt the largest) see the',
+            'step-halving study bench/clearance_convergence.py -> docs/results/clearance_convergence.md.',
             'The numpy baseline is timed over a shorter span; its factors are that span\'s.', '']
     with open(os.path.join(ROOT, 'bench', 'results.md'), 'w') as f:
         f.write('\n'.join(text + lines) + '\n')
