@@ -26,10 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernel_forces import _add
-
-_DSGN = np.array([1.0, 1.0, -1.0, -1.0])
-_DCMP = np.array([0, 1, 0, 1])
+from .kernel_forces import _DCMP, _DSGN, _add, add_hessian_at
 
 
 @njit(cache=True, error_model='numpy')
@@ -250,23 +247,8 @@ def add_contacts(P, W, q, v, bh2, gh, r, J, want_jac):
                             cmp = _DCMP[k]
                             _add(J, P, i, j, -base * _DSGN[k] * (bh2 * hv[cmp] + gh * gv[cmp]))
         # moment Hessian terms M D^T H D on each direction
-        for side in range(2):
-            o4 = 4 * side
-            mom = M_b if side == 0 else M_j
-            hx, hy = (bhx, bhy) if side == 0 else (jhx, jhy)
-            for k1 in range(4):
-                i = di[o4 + k1]
-                if i < 0:
-                    continue
-                for k2 in range(4):
-                    j = di[o4 + k2]
-                    if j < 0:
-                        continue
-                    if _DCMP[k1] == 0:
-                        h = hx if _DCMP[k2] == 0 else hy
-                    else:
-                        h = hy if _DCMP[k2] == 0 else -hx
-                    _add(J, P, i, j, -bh2 * mom * _DSGN[k1] * _DSGN[k2] * h)
+        add_hessian_at(P, J, di, 0, bdx, bdy, -bh2 * M_b)
+        add_hessian_at(P, J, di, 4, jdx, jdy, -bh2 * M_j)
 
 
 @njit(cache=True, error_model='numpy')

@@ -346,15 +346,22 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
 def _add_dir_hessian(P, J, q, mdir, w):
     """J += w D_m^T (d^2 alpha / d d^2) D_m."""
     dx, dy = _direction(P, q, mdir)
+    add_hessian_at(P, J, P.dir_idx[mdir], 0, dx, dy, w)
+
+
+@njit(cache=True, error_model='numpy')
+def add_hessian_at(P, J, di, o, dx, dy, w):
+    """J += w D^T (d^2 alpha / d d^2) D for the direction d = (dx, dy) whose (+x, +y, -x, -y)
+    coordinate indices are di[o:o+4] (-1: absent)."""
     r4 = (dx * dx + dy * dy) ** 2
     hxx = 2.0 * dx * dy / r4
     hxy = (dy * dy - dx * dx) / r4
     for c1 in range(4):
-        i = P.dir_idx[mdir, c1]
+        i = di[o + c1]
         if i < 0:
             continue
         for c2 in range(4):
-            j = P.dir_idx[mdir, c2]
+            j = di[o + c2]
             if j < 0:
                 continue
             if _DCMP[c1] == 0:

@@ -202,8 +202,12 @@ def test_clearance_runs_match_numpy(scenario):
     assert s0.stepper.n_rejected == s1.stepper.n_rejected > 0
     assert [c.n_impacts for c in s0.model.contacts] == [c.n_impacts for c in s1.model.contacts]
     assert all(c.n_impacts >= 1 for c in s1.model.contacts)   # every joint struck
-    # the peaks come after the first impacts, where the states already differ by ~1e-9
-    np.testing.assert_allclose(s0.peak_contact_force, s1.peak_contact_force, rtol=1e-4)
+    # peak forces: over the first impacts (0.04 s), before round-off has grown; later
+    # peaks are as sensitive as the impact sequence itself
+    first = pair(scenario, {'panels.elements': 2}, 0.04, sample=0.001)
+    (f0, _), (f1, _) = first['numpy'], first['numba']
+    assert np.max(f1.peak_contact_force) > 50.0
+    np.testing.assert_allclose(f0.peak_contact_force, f1.peak_contact_force, rtol=1e-8)
 
 
 def test_longer_chains_match_numpy():
