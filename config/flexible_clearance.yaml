@@ -7,6 +7,11 @@ simulator:
   ros__parameters:
     scenario: flexible_clearance
     dt: 0.0002
+    # modified Newton within each step (a fresh matrix at most every 2 steps and whenever a
+    # contact opens or closes): 24 s in 18.5 s instead of 32.4 s with full Newton, the
+    # same step-halving figures (bench/clearance_convergence.py)
+    solver:
+      jacobian_reuse: 2
     panels:
       count: 2
       model: flexible
