@@ -5,6 +5,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .numba_cache import configure
+
+configure()      # before the first @njit(cache=True): see numba_cache.py
+
 @njit(cache=True, error_model='numpy')
 def band_lu(A, kl, ku, piv):
     """In-place LU with partial pivoting of a band matrix held in dense storage (gbtf2 style:

@@ -18,14 +18,13 @@ compiled call and are copied to and from the ``ClearanceJoint`` objects around i
 
 ``solver.jacobian_reuse`` (steps; 0 = full Newton): see ``kernels.py``.
 
-Numba compiles on first use and caches to disk (``cache=True``). If the package directory
-is not writable and ``NUMBA_CACHE_DIR`` is unset, the cache goes to
-``~/.cache/spacecraft_sim/numba``. Call :func:`warm_up` before real-time pacing starts.
+Numba compiles on first use and caches to disk (``cache=True``) in a directory keyed by
+the kernel sources (``numba_cache.py``). Call :func:`warm_up` before real-time pacing
+starts.
 """
 from __future__ import annotations
 
 import logging
-import os
 import time
 
 import numpy as np
@@ -33,25 +32,6 @@ import numpy as np
 from .newmark import NewmarkBeta
 
 log = logging.getLogger(__name__)
-
-_PKG_DIR = os.path.dirname(os.path.abspath(__file__))
-
-
-def _setup_cache_dir() -> None:
-    if os.environ.get('NUMBA_CACHE_DIR'):
-        return
-    cache = os.path.join(_PKG_DIR, '__pycache__')
-    if os.access(cache if os.path.isdir(cache) else _PKG_DIR, os.W_OK):
-        return
-    path = os.path.join(os.path.expanduser('~'), '.cache', 'spacecraft_sim', 'numba')
-    os.makedirs(path, exist_ok=True)
-    os.environ['NUMBA_CACHE_DIR'] = path
-    try:                                  # numba already imported: its config is read
-        import numba                      # at import time
-        numba.config.CACHE_DIR = path
-    except ImportError:
-        pass
-
 
 def numba_available() -> bool:
     try:
@@ -263,7 +243,6 @@ class FastNewmark(NewmarkBeta):
                  max_iter: int = 25, beta: float = 0.25, gamma: float = 0.5):
         super().__init__(model, 0.0, model.chain.q0, np.zeros(model.n), beta=beta,
                          gamma=gamma, tol=tol, max_iter=max_iter)
-        _setup_cache_dir()
         from . import kernels
         self._k = kernels
         self.model = model

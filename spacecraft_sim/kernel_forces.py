@@ -11,6 +11,10 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from .numba_cache import configure
+
+configure()      # before the first @njit(cache=True): see numba_cache.py
+
 FastArrays = namedtuple('FastArrays', [
     'n', 'm',                                   # coordinates, constraints
     'M_ptr', 'M_idx', 'M_val',                  # mass matrix, CSR

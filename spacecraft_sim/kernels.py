@@ -29,8 +29,8 @@ Differences from the numpy path are in *how*, not *what*:
   dropped: a position error e becomes an acceleration error e / (beta h^2) ~ 1e8 e that the
   next steps integrate, and the rigid model drifted by 1e-5 rad in 3 s.)
 
-Numba caches compiled code (``cache=True``); ``fast_model`` points ``NUMBA_CACHE_DIR`` at a
-writable directory when the package directory is not writable.
+Numba caches compiled code (``cache=True``) in the directory ``numba_cache.py`` keys by the
+content of all kernel sources (numba itself would only notice edits of this file).
 """
 from __future__ import annotations
 

@@ -1,0 +1,58 @@
+"""Where numba caches the compiled kernels: a directory keyed by the content of every
+kernel source file.
+
+numba (0.68) keys its on-disk cache of a function by the hash of the one file that
+defines it. A compiled kernel also contains the njit functions it calls from other files
+(``kernels.advance_controlled`` calls ``kernel_clearance.add_contacts``) and the module
+constants it reads from them (``stepping.GROW``): after an edit or an upgrade of only such
+a file, numba would load the stale machine code. So the cache directory itself carries
+the hash of all of KERNEL_SOURCES (and the numba version): any change compiles afresh.
+
+Base directory: ``NUMBA_CACHE_DIR`` if the user set it; else the package's
+``__pycache__`` if writable; else ``~/.cache/spacecraft_sim/numba`` (an installed package
+directory may be read-only). :func:`configure` must run before the first ``@njit(cache=
+True)`` decoration (numba fixes a function's cache location then); the kernel modules
+call it at import.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+
+KERNEL_SOURCES = ('banded.py', 'kernel_forces.py', 'kernel_clearance.py', 'kernels.py',
+                  'stepping.py')
+_PKG_DIR = os.path.dirname(os.path.abspath(__file__))
+_USER_DIR = os.environ.get('NUMBA_CACHE_DIR')
+_configured: str | None = None
+
+
+def source_hash() -> str:
+    """SHA-1 (12 hex digits) of the kernel sources and the numba version."""
+    import numba
+    h = hashlib.sha1(numba.__version__.encode())
+    for name in KERNEL_SOURCES:
+        with open(os.path.join(_PKG_DIR, name), 'rb') as f:
+            h.update(f.read())
+    return h.hexdigest()[:12]
+
+
+def _base() -> str:
+    if _USER_DIR:
+        return _USER_DIR
+    cache = os.path.join(_PKG_DIR, '__pycache__')
+    if os.access(cache if os.path.isdir(cache) else _PKG_DIR, os.W_OK):
+        return cache
+    return os.path.join(os.path.expanduser('~'), '.cache', 'spacecraft_sim', 'numba')
+
+
+def configure() -> str:
+    """Point numba's cache at the keyed directory (idempotent); returns the directory."""
+    global _configured
+    if _configured is None:
+        path = os.path.join(_base(), f'numba-{source_hash()}')
+        os.makedirs(path, exist_ok=True)
+        import numba
+        numba.config.CACHE_DIR = path
+        os.environ['NUMBA_CACHE_DIR'] = path
+        _configured = path
+    return _configured
