@@ -9,7 +9,9 @@ closes the loop (pd_controller at 100 Hz), records the default topics, and every
 ``--interval`` seconds prints one row: wall time, simulated time, the real-time factor
 achieved over the interval (from /diagnostics sim_time stamps), the resident memory (RSS,
 from /proc) of each process, the bag size, and the simulator's diagnostics level / command
-state. At the end: memory growth of each process over the second half of the run (a linear
+state, and the standard deviation of the wall-clock intervals between /spacecraft/odom
+messages received over the interval (the 100 Hz publication jitter as a subscriber sees
+it, DDS delivery included). At the end: memory growth of each process over the second half of the run (a linear
 fit, MB/min; target flat), the mean and minimum achieved factor, and the recorder's
 message counts from metadata.yaml after a SIGINT.
 """
@@ -93,6 +95,10 @@ def main(argv=None) -> int:
                       if isinstance(st.level, bytes) else int(st.level), st.message,
                       v.get('command_state', '?')))
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
+    from nav_msgs.msg import Odometry
+    odom = []                       # wall arrival times of /spacecraft/odom
+    node.create_subscription(Odometry, '/spacecraft/odom',
+                             lambda msg: odom.append(time.monotonic()), 100)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     stop = threading.Event()
@@ -121,7 +127,8 @@ def main(argv=None) -> int:
         print(f'closed loop after {t0 - t_wait:.1f} s; soak for {args.duration:g} s; '
               f'logs and bag in {out}')
         print(f'{"wall s":>7} {"sim s":>9} {"RTF":>6} {"sim MB":>7} {"ctl MB":>7} '
-              f'{"rec MB":>7} {"bag MB":>7}  level / command / message')
+              f'{"rec MB":>7} {"bag MB":>7} {"odom sd ms":>10}  level / command / message')
+        n_odom = len(odom)
         last = None
         next_t = t0
         while True:
@@ -130,12 +137,15 @@ def main(argv=None) -> int:
                 d = diags[-1]
                 rtf = (d[1] - last[1]) / (d[0] - last[0]) if last and d[0] > last[0] else \
                     float('nan')
+                gaps = np.diff(odom[max(n_odom - 1, 0):])
+                n_odom = len(odom)
                 row = (now - t0, d[1], rtf, *(rss_mb(p.pid) for p in procs.values()),
-                       dir_mb(out / 'bag'))
+                       dir_mb(out / 'bag'), 1e3 * gaps.std() if len(gaps) > 1 else np.nan)
                 rows.append(row)
                 level = 'OK WARN ERROR STALE'.split()[d[2]]
                 print(f'{row[0]:7.0f} {row[1]:9.2f} {row[2]:6.3f} {row[3]:7.1f} {row[4]:7.1f} '
-                      f'{row[5]:7.1f} {row[6]:7.1f}  {level} / {d[4]} / {d[3]}', flush=True)
+                      f'{row[5]:7.1f} {row[6]:7.1f} {row[7]:10.3f}  {level} / {d[4]} / {d[3]}',
+                      flush=True)
                 last = d
                 if now - t0 >= args.duration:
                     break
@@ -165,6 +175,9 @@ def main(argv=None) -> int:
     print(f'achieved real-time factor: mean {np.nanmean(r):.4f}, min {np.nanmin(r):.4f}, '
           f'max {np.nanmax(r):.4f} over {len(r)} intervals; simulated {a[-1, 1]:.1f} s in '
           f'{a[-1, 0]:.1f} s wall')
+    gaps = np.diff([w for w in odom if t0 <= w <= t0 + a[-1, 0]])
+    print(f'/spacecraft/odom: {len(gaps) + 1} messages, intervals mean {1e3 * gaps.mean():.3f} ms, '
+          f'std {1e3 * gaps.std():.3f} ms, max {1e3 * gaps.max():.1f} ms')
     warn = sum(1 for d in diags if d[2] == 1)
     err = sum(1 for d in diags if d[2] == 2)
     print(f'diagnostics: {len(diags)} messages, {warn} WARN, {err} ERROR')
