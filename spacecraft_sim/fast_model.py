@@ -270,6 +270,7 @@ class FastNewmark(NewmarkBeta):
         self._t[0] = self.t
         self._yaw[0] = m.yaw_ref
         self._engaged = m.latches.engaged.astype(bool)
+        self._counters[0] = self.n_steps       # the Python step control uncounts rejections
         contacts_to_arrays(m, self.P.cl_state, self.P.cl_out, peak)
 
     def _sync_back(self, peak=None):

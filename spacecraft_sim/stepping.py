@@ -67,7 +67,9 @@ class ErrorControlledStepper:
     def step(self, solver, h: float):
         """Try h, shrinking on a too large error estimate; the result carries the h taken."""
         while True:
-            snap = (solver.t, solver.q, solver.v, solver.a, solver.lam)
+            # copies: the numba solver's single step updates its arrays in place
+            snap = (solver.t, solver.q.copy(), solver.v.copy(), solver.a.copy(),
+                    solver.lam.copy())
             result = solver.step(h)
             if not result.success:
                 return result

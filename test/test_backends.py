@@ -213,3 +213,15 @@ def test_clearance_runs_match_numpy(scenario):
 def test_longer_chains_match_numpy():
     assert_same(pair('rigid_ideal', {'panels.count': 4}, 0.1))
     assert_same(pair('flexible_ideal', {'panels.count': 3, 'panels.elements': 2}, 0.05))
+
+
+def test_python_step_control_over_the_numba_step_matches_the_compiled_loop():
+    """stepping.ErrorControlledStepper driving FastNewmark.step (which updates its arrays in
+    place: the stepper must snapshot copies) takes the steps of kernels.advance_controlled."""
+    cfg = load_config('config/rigid_clearance.yaml', {'solver.backend': 'numba'})
+    compiled, stepped = Simulation(cfg), Simulation(cfg)
+    compiled.advance(0.06)
+    stepped.stepper.advance(stepped, 0.06)
+    assert compiled.stepper.n_rejected == stepped.stepper.n_rejected > 0
+    assert compiled.solver.n_steps == stepped.solver.n_steps
+    assert np.max(np.abs(compiled.solver.q - stepped.solver.q)) <= 1e-12
