@@ -122,7 +122,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='2 s spans (no latch, no yaw window)')
     ap.add_argument('--one', help=argparse.SUPPRESS)
-    ap.add_argument('--scenarios', default='rigid_ideal,flexible_ideal,flexible_clearance')
+    ap.add_argument('--scenarios', default='rigid_ideal,flexible_ideal,rigid_clearance,flexible_clearance')
     ap.add_argument('--clearance-span', type=float, default=None,
                     help='span of the numba clearance runs (default: the span of the others)')
     ap.add_argument('--dt', default='', help='extra modified-Newton runs at these steps, '
@@ -163,8 +163,8 @@ def main(argv=None) -> None:
                 if 'dense' in label:
                     continue
                 if 'modified' in label:  # contact stiffness changes every step: reuse little
-                    over = {**over, 'solver.jacobian_reuse': 5}
-                    label = label.replace(f'reuse {reuse}', 'reuse 5')
+                    over = {**over, 'solver.jacobian_reuse': 2}    # as flexible_clearance.yaml
+                    label = label.replace(f'reuse {reuse}', 'reuse 2')
                 if 'numpy' not in label:
                     span = args.clearance_span or T
             spec = {'scenario': scen, 'duration': span, 'overrides': over}
@@ -196,8 +196,15 @@ def main(argv=None) -> None:
             'for the clearance scenarios (error-controlled steps, dt the largest) see the',
             'step-halving study bench/clearance_convergence.py -> docs/results/clearance_convergence.md.',
             'The numpy baseline is timed over a shorter span; its factors are that span\'s.', '']
-    with open(os.path.join(ROOT, 'bench', 'results.md'), 'w') as f:
-        f.write('\n'.join(text + lines) + '\n')
+    path = os.path.join(ROOT, 'bench', 'results.md')
+    kept = ''                             # bench/scaling.py's section survives a rerun
+    if os.path.exists(path):
+        with open(path) as f:
+            old = f.read()
+        if '## Scaling' in old:
+            kept = '\n' + old[old.index('## Scaling'):]
+    with open(path, 'w') as f:
+        f.write('\n'.join(text + lines) + '\n' + kept)
     print('wrote bench/results.md')
 
 
