@@ -5,8 +5,8 @@ Configurations are drawn inside the schema's ranges (every value is passed throu
 ``config.validate``), in sub-ranges chosen for speed and sense: 1-3 panels, rigid or flexible
 with 1-3 elements, masses, inertias, densities and stiffnesses spread over decades, dt from
 0.5 to 2 ms, both solver backends; clearance joints (one random joint of the chain) in a
-second test, because their error-controlled stepping takes thousands of steps per second.
-Each example runs 1 s of simulated time (from rest, control.mode none), sampled every 10 ms.
+second test, on the compiled (numba) path only (see below). Each example runs 1 s of
+simulated time (from rest, control.mode none), sampled every 10 ms.
 
 Checked at every sample:
 * no exception (SolverError included) and a finite state;
@@ -20,20 +20,51 @@ Checked at every sample:
   .. 1e-12 typically, up to 5e-10 for a flexible panel at dt = 1.7 ms (the Newton stop
   |dq| < solver.tolerance = 1e-10 m leaves velocity residuals of order 2 tol / dt).
 
-Clearance joints (marked slow): in this session not one drawn clearance example finished
-0.2 s of simulated time within 500 s of wall time (numpy path, error-controlled steps down to
-solver.min_step = 1e-8 s through impacts); to be investigated (step statistics per example).
+Clearance joints (measured on the numba path with error-controlled stepping, 2 busy cores):
+30 drawn examples of 1 s each took 40 s of wall time in all (median 0.1 s and 2.5e3 steps
+per example; 9 above 1 s; the slowest a 3-panel rigid chain, 1.2e5 steps in 15.8 s, then a
+2-panel one, 8.8e4 steps in 7.4 s); worst violation 1e-14 m, worst |p|/p_scale 3e-11. The
+test draws 10 examples (typically 5-25 s) and runs in ``make test``. The numpy clearance
+path costs ~4 ms per step: a 1-panel rigid example took 34 s (7.8e3 steps) and the next drawn
+numpy example had not finished after 24 min, so the clearance examples use the numba
+backend; numpy/numba agreement through clearance impacts is test_backends.py's job.
 
-Finding (kept as the xfail test at the end): a stop stiff or damped beyond what the fixed
-step resolves - light panels (0.15 kg, I_p = 0.012 kg m^2) on latch.stiffness 1e4 and the
-default latch.damping 50 N m s/rad (I_p / C = 0.2 ms) at dt = 1 ms - makes the joint angles run
-away after latching (tens of rad, 1e5 rad/s) with no error for ~0.5 s, until Newton finally
-fails (SolverError). The schema accepts such a configuration; the property strategy therefore
-caps latch.stiffness <= I_p (0.2 / dt)^2 and latch.damping <= 0.5 I_p / dt. That is not enough:
-with those caps a 0.04 kg panel chain (density 31.6, thickness 5 mm, hub 10 kg / 1 kg m^2,
-latch.stiffness 527, damping 1, dt 0.5 ms, numba) still failed at t = 0.81 s. Unresolved here
-(for the model owners); the strategy keeps to panels of at least ~1.6 kg/m^2 (density
-10^2.5 .. 10^3.5 kg/m^3) and hubs of 100 kg .. 10 t, 10 .. 1e4 kg m^2.
+Finding (kept as the xfail test at the end; diagnosed, not fixed - the cause is in the
+integrator, not in the latch law). Light panels (3 x 0.15 kg, I_p = 0.012 kg m^2 about the
+hinge, springs 1 N m/rad) at dt = 1 ms reach the stops at 24 rad/s (joint 3, t = 0.175 s) and
+63 rad/s (joint 2, t = 0.229 s) and reverse within 1-2 steps. Each such impact leaves a
+velocity-level violation of the NCF rigidity constraints: Phi stays < 1e-15 but max|Phi_q v|
+jumps from 3e-4 to 0.06, then 0.4 m^2/s. The trapezoidal rule (beta 1/4, gamma 1/2) on the
+index-3 equations neither damps nor removes it: Phi(q_n+1) = 0 with q_n+1 - q_n =
+h (v_n + v_n+1) / 2 makes Phi_q v flip sign every step at constant size c, and the acceleration
+and multiplier along that row then grow linearly, by 4 c / h per step (measured at dt =
+0.2 ms: (Phi_q v)_row = +-0.01184 alternating, row acceleration +-9.05e5 growing by ~240 per
+step, 4 c / h = 237). No physical force is involved (latch torques 0 meanwhile). The Newton
+predictor q_n + h v_n + h^2 a_n / 2 then starts h^2 |a_n| / 2 away from the solution; at
+about 0.15-0.18 m (|a| = 3.5e5 at dt = 1 ms, t = 0.296 s; 7.7e6 at dt = 0.2 ms, t = 5.1 s)
+Newton converges on a spurious root - one 1 ms step moves joint 2 by 2.5 rad with zero latch
+torque at both ends (kinetic + spring energy 5 J -> 2e5 J), while two 0.5 ms steps from the
+same state continue smoothly - and the run goes on silently at 1e4-1e5 rad/s until Newton
+fails (SolverError at t = 0.756 s for dt = 1 ms; at dt = 0.2 ms the xfail's 1.5 s pass but
+the run fails at t = 5.30 s). Why no config rule rejects it: the stop's own resolution is not
+the controlling factor - at dt = 1 ms latch.stiffness 100 .. 1e6 and latch.damping 0.5 .. 50
+(h C / 2 I_p = 0.02 .. 2) all run away, also within the strategy's caps below (K = 300,
+C = 2: at t = 0.80 s), while softer springs (0.1 N m/rad, impacts at ~14 rad/s) pass 1.5 s.
+The predictor offset grows as h^2 |a| / 2 ~ 2 c t whatever h, so a run fails some 0.08 m / c
+after the impacts, and c grows with the impact speed (set by spring energy over panel
+inertia, which no schema range bounds) and with h (c = 0.012 at dt = 0.2 ms, 0.06-0.4 at
+1 ms). The reference configs are far from it (rigid_ideal: c ~ 1e-8 after latching, |a| 4.5
+at t = 24 s, growing ~0.3 per s). Remedies belong to the integrator (numerical damping of the
+alternating mode, projection of v onto Phi_q v = 0 after a step, or a predictor without a_n)
+or to a loud runtime check (h^2 |a| / 2 or |Phi_q v| beyond a bound -> SolverError). The
+property strategy keeps its caps latch.stiffness <= I_p (0.2 / dt)^2 and latch.damping <=
+0.5 I_p / dt and keeps to panels of at least ~1.6 kg/m^2 (density 10^2.5 .. 10^3.5 kg/m^3)
+and hubs of 100 kg .. 10 t, 10 .. 1e4 kg m^2, where no drawn example has run away. The
+earlier counter-example within the caps (a 0.04 kg panel chain: density 31.6, thickness 5 mm,
+K = 527, C = 1, dt = 0.5 ms, numba; failed at t = 0.81 s), rebuilt with the other values of
+LIGHT_PANELS, shows the same signature: joint rates alternating step to step after the
+impacts, then one 0.5 ms step at t = 0.4265 s throwing joint 3 back by 0.13 rad at 500 rad/s
+with zero latch torque, and SolverError at t = 0.98 s.
 """
 from __future__ import annotations
 
@@ -49,7 +80,7 @@ from spacecraft_sim.schema import BY_NAME
 from spacecraft_sim.simulation import Simulation
 
 DURATION, SAMPLE = 1.0, 0.01
-CLEARANCE_DURATION = 0.2      # s: error-controlled impacts cost ~1e4 numpy steps per s
+CLEARANCE_DURATION = DURATION  # s; numba path: ~0.1 s median, 16 s worst seen (module notes)
 VIOLATION_BOUND = 1e-8         # m
 MOMENTUM_REL, MOMENTUM_ABS = 1e-8, 1e-12
 BACKENDS = list(BY_NAME['solver.backend'].choices) if 'solver.backend' in BY_NAME else []
@@ -80,8 +111,9 @@ def base_configs(draw) -> dict:
         'spring.preload_angle': draw(st.floats(1.0, 1.5)) * math.pi,
         'control.mode': 'none', 'output_period': SAMPLE,
     }
-    # The latch stop must be resolved by the fixed step (see the module notes): its stiffness
-    # and damping are capped by the panel's inertia about the hinge, I_p = rho w t L^3 / 3.
+    # Latch stiffness and damping capped by the panel's inertia about the hinge,
+    # I_p = rho w t L^3 / 3 (kept from an earlier hypothesis; the module notes show the caps
+    # are not what keeps these runs sane - the panel mass range is).
     i_p = c['panels.density'] * c['panels.width'] * c['panels.thickness'] \
         * c['panels.length'] ** 3 / 3.0
     c['latch.stiffness'] = min(draw(decades(4, 6.5)), i_p * (0.2 / dt) ** 2)
@@ -111,6 +143,8 @@ def clearance_configs(draw) -> dict:
         f'joint_{k}.v0': v0, f'joint_{k}.v1': v0 * draw(st.floats(2.0, 20.0)),
         'solver.error_tolerance': draw(decades(-8, -6.5)),
     })
+    if 'numba' in BACKENDS:    # the numpy clearance path is ~4 ms per step (module notes)
+        c['solver.backend'] = 'numba'
     return c
 
 
@@ -153,8 +187,7 @@ def test_random_ideal_joint_configurations(values):
     check_run(values)
 
 
-@pytest.mark.slow   # not yet practical: see the module notes
-@settings(max_examples=4, deadline=None, phases=PHASES,
+@settings(max_examples=10, deadline=None, phases=PHASES,
           suppress_health_check=[HealthCheck.too_slow])
 @given(clearance_configs())
 def test_random_clearance_configurations(values):
@@ -180,8 +213,9 @@ LIGHT_PANELS = {
     'output_period': SAMPLE}
 
 
-@pytest.mark.xfail(reason='fixed step does not resolve a stiff/damped latch stop on light panels: '
-                          'the angles run away silently, then Newton fails (see module notes)',
+@pytest.mark.xfail(reason='fast latch impacts of light panels leave a velocity-level constraint '
+                          'violation that the trapezoidal rule never damps; accelerations and '
+                          'multipliers grow until Newton lands on a spurious root (module notes)',
                    strict=False)
 def test_light_panels_on_default_stop():
     from spacecraft_sim.simulation import SolverError  # noqa: F401  (the eventual failure)
