@@ -182,7 +182,8 @@ def build_arrays(model, pos=None, kl=None, ku=None, pd_override=None, coupled=Tr
         gdS=np.ascontiguousarray(gdS), EA=float(EA),
         pos=np.asarray(pos, np.int64), kl=int(kl), ku=int(ku), coupled=bool(coupled),
         **dict(zip(('cl_pos', 'cl_dir', 'cl_par', 'cl_state', 'cl_out'), clearance_arrays(model))),
-        max_pen=float(model.cfg['solver.max_penetration']))
+        max_pen=float(model.cfg['solver.max_penetration']),
+        max_vv=float(model.cfg['solver.max_velocity_violation']))
 
 
 def matrix_pattern(model, coupling: bool = True) -> np.ndarray:
@@ -303,7 +304,7 @@ class FastNewmark(NewmarkBeta):
     def advance_simulation(self, sim, t_target: float) -> None:
         """Simulation.advance(t_target) in one compiled call (with sim.stepper's error
         control when it has one)."""
-        from .simulation import SolverError, penetration_message
+        from .simulation import SolverError, penetration_message, velocity_violation_message
         self._arrays(sim.peak_contact_force)
         m, P, k = self.model, self.P, self._k
         steps0 = self._counters[0]
@@ -337,6 +338,9 @@ class FastNewmark(NewmarkBeta):
             c = m.contacts[int(self.W.cJ[0, 0])]
             raise SolverError(penetration_message(self.t, c.joint, c.penetration,
                                                   sim.cfg['solver.max_penetration']), self.t)
+        if status == 4:
+            raise SolverError(velocity_violation_message(
+                self.t, float(self.W.cJ[0, 1]), sim.cfg['solver.max_velocity_violation']), self.t)
 
 
 def warm_up() -> float:

@@ -33,6 +33,7 @@ FastArrays = namedtuple('FastArrays', [
     'cl_pos', 'cl_dir', 'cl_par',               # clearance joints (kernel_clearance.py)
     'cl_state', 'cl_out',                       # their mutable onset state and outputs
     'max_pen',                                  # solver.max_penetration [m]
+    'max_vv',                                   # solver.max_velocity_violation [m/s]
 ])
 
 Work = namedtuple('Work', ['Q', 'theta', 'gcol', 'gval', 'theta_dot', 'tau', 'dtau', 'dtau_v',

@@ -177,12 +177,36 @@ def _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, theta
 
 
 @njit(cache=True, error_model='numpy')
+def velocity_violation(P, q, v):
+    """simulation.velocity_violation: max |Phi_q v| [m/s] over the rigid-length rows (divided
+    by 2 l) and the linear joint rows."""
+    worst = 0.0
+    for row in range(len(P.rig_l2)):
+        w = 0.0
+        for c in range(2):
+            ii, jj = P.rig_i[row, c], P.rig_j[row, c]
+            w += 2.0 * (q[jj] - q[ii]) * (v[jj] - v[ii])
+        worst = max(worst, abs(w) / (2.0 * math.sqrt(P.rig_l2[row])))
+    for row in range(len(P.B_ptr) - 1):
+        w = 0.0
+        for p in range(P.B_ptr[row], P.B_ptr[row + 1]):
+            w += P.B_val[p] * v[P.B_idx[p]]
+        worst = max(worst, abs(w))
+    return worst
+
+
+@njit(cache=True, error_model='numpy')
 def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times):
     """SpacecraftModel.accept + the checks of Simulation._step after an accepted step of h:
-    0 ok, 2 non-finite state, 3 penetration beyond P.max_pen (W.cJ[0, 0] = joint index)."""
+    0 ok, 2 non-finite state, 3 penetration beyond P.max_pen (W.cJ[0, 0] = joint index),
+    4 velocity constraint violation beyond P.max_vv (W.cJ[0, 1] = its value)."""
     for i in range(len(q)):
         if not np.isfinite(q[i]):
             return 2
+    vv = velocity_violation(P, q, v)
+    if vv > P.max_vv:
+        W.cJ[0, 1] = vv
+        return 4
     theta_new = W.theta_new
     joint_angles(P, q, theta_ref, theta_new)
     yaw_ref[0] = hub_yaw(P, q, yaw_ref[0])
@@ -206,7 +230,8 @@ def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, l
             yaw_ref, engaged, command, latch_times, LU, piv, meta, counters):
     """Simulation.advance + Simulation._step + SpacecraftModel.accept in one loop.
     Returns 0 on success, 1 if a step failed after MAX_HALVINGS halvings, 2 if the state
-    went non-finite, 3 if a penetration exceeded P.max_pen; t[0] is then the time reached."""
+    went non-finite, 3 if a penetration exceeded P.max_pen, 4 if the velocity constraint
+    violation exceeded P.max_vv; t[0] is then the time reached."""
     remaining = t_target - t[0]
     if remaining <= 1e-6 * dt:
         if remaining > 0.0:

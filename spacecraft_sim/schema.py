@@ -86,6 +86,11 @@ PARAMS: tuple[Param, ...] = (
        low_open=True),
     _p('solver.max_penetration', float, 1e-3, 'm',
        'clearance-joint penetration beyond which the run stops as failed', 0.0, 1.0, low_open=True),
+    _p('solver.max_velocity_violation', float, 5e-3, 'm/s',
+       'velocity-level violation |Phi_q v| of the ideal joints and rigid lengths beyond which '
+       'the run stops as failed (the trapezoidal rule leaves it undamped: an impact the step '
+       'does not resolve makes it grow until Newton lands on a spurious root)', 0.0, 1e3,
+       low_open=True),
     # --- hub ---------------------------------------------------------------------------
     _p('hub.mass', float, 1500.0, 'kg', 'hub mass', 0.0, 1e7, low_open=True),
     _p('hub.inertia', float, 250.0, 'kg m^2', 'hub moment of inertia about its centre',

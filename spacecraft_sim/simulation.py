@@ -27,6 +27,24 @@ def penetration_message(t: float, joint: int, penetration: float, limit: float) 
             f'{penetration:.3e} m, beyond solver.max_penetration = {limit:g} m')
 
 
+def velocity_violation_message(t: float, violation: float, limit: float) -> str:
+    return (f'solver failed at t = {t:.6f} s: velocity constraint violation |Phi_q v| is '
+            f'{violation:.3e} m/s, beyond solver.max_velocity_violation = {limit:g} m/s (an '
+            'impact the step does not resolve, e.g. a light panel on a stiff latch stop: '
+            'reduce dt)')
+
+
+def velocity_violation(chain, q: np.ndarray, v: np.ndarray) -> float:
+    """max |Phi_q v| in m/s: rigid-length rows |d|^2 - l^2 divided by 2 l, joint rows as is."""
+    phi, Phi_q = chain.constraints(q)
+    if not len(phi):
+        return 0.0
+    w = Phi_q @ v
+    n_r = len(chain.rig_l2)
+    w[:n_r] /= 2.0 * np.sqrt(chain.rig_l2)
+    return float(np.max(np.abs(w)))
+
+
 class SolverError(RuntimeError):
     """The solver cannot continue (no convergence after step reduction, NaN, bound exceeded)."""
 
@@ -128,6 +146,10 @@ class Simulation:
             if c.penetration > self.cfg['solver.max_penetration']:
                 raise SolverError(penetration_message(s.t, c.joint, c.penetration,
                                                       self.cfg['solver.max_penetration']), s.t)
+        vv = velocity_violation(m.chain, s.q, s.v)
+        if vv > self.cfg['solver.max_velocity_violation']:
+            raise SolverError(velocity_violation_message(
+                s.t, vv, self.cfg['solver.max_velocity_violation']), s.t)
         for k in np.flatnonzero(new):
             th0, th1, thl = theta_before[k], m.theta_ref[k], m.latches.angle[k]
             frac = (thl - th0) / (th1 - th0) if th1 != th0 else 1.0

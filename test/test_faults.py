@@ -34,8 +34,11 @@ from spacecraft_sim.schema import BY_NAME
 from spacecraft_sim.simulation import CSV_COLUMNS, Simulation, SolverError, csv_row
 
 ROOT = Path(__file__).resolve().parents[1]
+# (the velocity-violation check would stop this run first, at t ~ 0.3 s: it is switched off
+# here so that these tests exercise the Newton-failure path; test_properties.py tests it)
 FAIL = {'spring.stiffness_1': 50.0, 'spring.stiffness': 50.0, 'latch.stiffness': 1e12,
-        'latch.exponent': 3.0, 'solver.max_iterations': 3, 'dt': 0.002}
+        'latch.exponent': 3.0, 'solver.max_iterations': 3, 'dt': 0.002,
+        'solver.max_velocity_violation': 1e3}
 SAMPLE = 0.01
 BACKENDS = list(BY_NAME['solver.backend'].choices) if 'solver.backend' in BY_NAME else [None]
 
