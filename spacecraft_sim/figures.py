@@ -59,8 +59,14 @@ def _zoom_window(runs, length=4.0):
 def _side_by_side(runs, path, title, channels, ylabels, width):
     """Two time-history panels (one channel each) with a shared legend on the first."""
     fig, axs = plt.subplots(1, 2, figsize=(width, 3.8))
-    for ax, ch, ylabel in zip(axs, channels, ylabels):
+    for ax, ch in zip(axs, channels):
         _lines(ax, runs, ch)
+    return _row_finish(fig, axs, ylabels, title, path)
+
+
+def _row_finish(fig, axs, ylabels, title, path):
+    """A row of time-history panels: axis labels, grids, a legend on the first, the title."""
+    for ax, ylabel in zip(axs, ylabels):
         ax.set_xlabel('Time (s)')
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
@@ -185,19 +191,13 @@ def relative(h, ref, channel):
 def relative_increments(runs, ref, path, title):
     """Figs. 16, 18: increments of x, y and yaw of the clearance runs over the ideal run."""
     fig, axs = plt.subplots(1, 3, figsize=(14, 4))
-    for ax, ch, lab in zip(axs, ('x', 'y', 'yaw'), ('Relative increment in X (m)',
-                                                  'Relative increment in Y (m)',
-                                                  'Relative yaw increment in Z (rad)')):
+    for ax, ch in zip(axs, ('x', 'y', 'yaw')):
         for i, (label, h) in enumerate(runs):
             if _ok(h) and _ok(ref):
                 t, d = relative(h, ref, ch)
                 ax.plot(t, d, linestyle=STYLES[i % len(STYLES)], lw=1.0, label=label)
-        ax.set_xlabel('Time (s)')
-        ax.set_ylabel(lab)
-        ax.grid(alpha=0.3)
-    axs[0].legend(fontsize=7)
-    fig.suptitle(title)
-    return _finish(fig, Path(path))
+    return _row_finish(fig, axs, ('Relative increment in X (m)', 'Relative increment in Y (m)',
+                                  'Relative yaw increment in Z (rad)'), title, path)
 
 
 def time_history_figures(runs, out: Path, prefix: str) -> list:
