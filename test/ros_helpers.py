@@ -21,6 +21,7 @@ from rclpy.qos import QoSProfile
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_BASE, DOMAIN_SPAN = 60, 30
+STARTUP = 90.0               # s: node start incl. a numba compile when its cache is stale
 
 
 def domain_id(slot: int) -> int:
@@ -151,3 +152,9 @@ def offline_run(dt: float, control: str, duration: float, sample: float = 0.01) 
             out[k].append(float(v))
     out['latch_times'] = [float(v) for v in sim.latch_times]
     return out
+
+
+def diag_values(msg):
+    """(level, message, {key: value}) of a DiagnosticArray's first status."""
+    st = msg.status[0]
+    return st.level, st.message, {kv.key: kv.value for kv in st.values}

@@ -24,7 +24,7 @@ from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
 from controller.pd_controller import pd_law, yaw_of
-from ros_helpers import Probe, Proc, domain_id, offline_run, simulator_args
+from ros_helpers import STARTUP, Probe, Proc, diag_values, domain_id, offline_run, simulator_args
 
 pytestmark = pytest.mark.ros
 
@@ -32,7 +32,6 @@ DT = 0.002
 RTF = 0.5                    # paced run: comfortably below what the machine holds at DT
 PUBLISH_RATE = 100.0
 WINDOW = 10.0                # s of wall time measured
-STARTUP = 90.0               # s: node start incl. a numba compile when its cache is stale
 
 TOPICS = {
     '/clock': Clock,
@@ -60,11 +59,6 @@ def stamp_ns(topic, msg):
     s = msg.clock if topic == '/clock' else (
         msg.markers[0].header.stamp if topic == '/spacecraft/panels' else msg.header.stamp)
     return s.sec * 1_000_000_000 + s.nanosec
-
-
-def diag_values(msg):
-    st = msg.status[0]
-    return st.level, st.message, {kv.key: kv.value for kv in st.values}
 
 
 # --- paced run: topics, rates, pacing, services, recorder ----------------------------------
@@ -389,41 +383,3 @@ def test_solver_failure_keeps_node_alive(tmp_path):
         probe.close()
         sim.close()
 
-
-# --- clearance joints over DDS ------------------------------------------------------------
-def test_clearance_contact_topics(tmp_path):
-    """rigid_clearance in real time: the contact topics carry the journals' impacts, within
-    the friction law's bound on the moment (|M| = lambda_j |F_t| <= R_j c_f F_n <= R_j c_f |F|,
-    lambda_j = R_j - delta/2), and the diagnostics report the contact state."""
-    dom = domain_id(13)
-    sim = Proc('spacecraft_sim.simulator_node', simulator_args(
-        'real_time_factor:=1.0', params_file='config/rigid_clearance.yaml'), dom,
-        tmp_path / 'simulator.log')
-    probe = Probe(dom)
-    try:
-        for k in (1, 2):
-            probe.subscribe(f'/spacecraft/joint_{k}/contact', WrenchStamped)
-        probe.subscribe('/diagnostics', DiagnosticArray)
-        probe.subscribe('/clock', Clock)
-
-        def sim_time():
-            c = probe.received['/clock']
-            return c[-1][1].clock.sec + 1e-9 * c[-1][1].clock.nanosec if c else 0.0
-        probe.wait_for(lambda: sim_time() > 2.0, STARTUP, [sim], '2 s of simulated time')
-        R_j, c_f = 0.01, 0.01                            # config/rigid_clearance.yaml
-        for k in (1, 2):
-            msgs = [m for _, m in probe.received[f'/spacecraft/joint_{k}/contact']]
-            force = [math.hypot(m.wrench.force.x, m.wrench.force.y) for m in msgs]
-            assert all(math.isfinite(f) for f in force)
-            assert max(force) > 1.0, f'joint {k}: no contact force in {len(msgs)} messages'
-            assert sum(f > 0.0 for f in force) >= 5
-            for m, f in zip(msgs, force):
-                assert abs(m.wrench.torque.z) <= R_j * c_f * f * (1 + 1e-9) + 1e-12
-                assert m.header.frame_id
-        states = {diag_values(m)[2].get('joint_1_contact', '')
-                  for _, m in probe.received['/diagnostics']}
-        assert any(s.startswith('contact, penetration') or s == 'free flight' for s in states), \
-            states
-    finally:
-        probe.close()
-        sim.close()
