@@ -33,6 +33,7 @@ from .newmark import NewmarkBeta
 
 log = logging.getLogger(__name__)
 
+
 def numba_available() -> bool:
     try:
         import numba  # noqa: F401

@@ -52,7 +52,6 @@ def configure() -> str:
         path = os.path.join(_base(), f'numba-{source_hash()}')
         os.makedirs(path, exist_ok=True)
         import numba
-        numba.config.CACHE_DIR = path
-        os.environ['NUMBA_CACHE_DIR'] = path
-        _configured = path
+        numba.config.CACHE_DIR = path     # this process only: exporting NUMBA_CACHE_DIR
+        _configured = path                # would make child processes nest the key again
     return _configured

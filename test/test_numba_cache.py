@@ -35,3 +35,5 @@ def test_kernels_use_the_keyed_directory():
     path = numba_cache.configure()
     assert os.path.basename(path) == f'numba-{numba_cache.source_hash()}'
     assert numba.config.CACHE_DIR == path and os.path.isdir(path)
+    # not exported: a child process must key its own cache, not nest this one
+    assert os.environ.get('NUMBA_CACHE_DIR') != path

@@ -1,9 +1,9 @@
 """Integration: simulator, pd_controller and recorder as separate processes over DDS.
 
 Each session uses its own ROS_DOMAIN_ID in 60..89 with localhost discovery (ros_helpers).
-The pure-numpy model is slower than real time at the paper's dt = 2e-4 s, so these runs use
-rigid_ideal with dt = 2 ms (peak yaw 0.05905 rad uncontrolled, 0.010506 rad with PD:
-the same to 4 digits as at dt = 1e-3 and 5e-4) and factors the machine holds.
+These runs use rigid_ideal with dt = 2 ms (peak yaw 0.05905 rad uncontrolled, 0.010506 rad
+with PD: the same to 4 digits as at dt = 1e-3 and 5e-4), so that the nodes keep up with
+their real-time factors on a loaded 2-core machine; clearance joints: test_ros_clearance.py.
 """
 import math
 import signal
