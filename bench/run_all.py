@@ -56,8 +56,8 @@ def run_one(spec: dict) -> dict:
     c0, w0 = time.process_time(), time.perf_counter()
     for i in range(1, n + 1):
         sim.advance(i * SAMPLE)
-        q = sim.solver.q
-        rows.append([sim.t, *sim.model.angles(q), sim.model.yaw(q)])
+        theta, yaw = sim.attitude()
+        rows.append([sim.t, *theta, yaw])
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     st = sim.stats()
     extra = {}

@@ -286,6 +286,18 @@ class FastNewmark(NewmarkBeta):
         self.n_solves = int(c[4])
         contacts_from_arrays(m, self.P.cl_state, self.P.cl_out, peak)
 
+    def generalized_force(self) -> np.ndarray:
+        """Q(q, v) from the compiled assembly (NewmarkBeta.consistent_acceleration uses it:
+        the numpy forces would also build every tangent, ~0.4 ms of each output sample)."""
+        if not hasattr(self, 'P'):           # NewmarkBeta.__init__, before the arrays exist
+            return super().generalized_force()
+        self._arrays()
+        m = self.model
+        out = np.zeros(self.n)
+        self._k.generalized_force(self.P, self.W, self.q, self.v, m.theta_ref, float(m.yaw_ref),
+                                  self._engaged, float(m.hub_torque.command), self._LU, out)
+        return out
+
     def step(self, h: float):
         """One step (the NewmarkBeta interface; Simulation's numpy loop may call it)."""
         from .newmark import StepResult

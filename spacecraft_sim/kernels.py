@@ -177,6 +177,22 @@ def _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, theta
 
 
 @njit(cache=True, error_model='numpy')
+def generalized_force(P, W, q, v, theta_ref, yaw_ref, engaged, command, J, out):
+    """Q(q, v) into out (n): the residual of :func:`assemble` at a = 0, mu = 0, bh2 = 1 is
+    [-Q; Phi], plus the clearance contacts (their state as of the last accepted step).
+    J (the iteration-matrix buffer) is not touched: no tangents are assembled."""
+    n = P.n
+    W.an[:] = 0.0
+    W.mu[:] = 0.0
+    assemble(P, W, q, v, W.an, W.mu, 1.0, 0.0, theta_ref, yaw_ref, engaged, command, W.r, J, False,
+             P.coupled)
+    if P.cl_pos.shape[0] > 0:
+        add_contacts(P, W, q, v, 1.0, 0.0, W.r, J, False)
+    for i in range(n):
+        out[i] = -W.r[i]
+
+
+@njit(cache=True, error_model='numpy')
 def velocity_violation(P, q, v):
     """simulation.velocity_violation: max |Phi_q v| [m/s] over the rigid-length rows (divided
     by 2 l) and the linear joint rows."""

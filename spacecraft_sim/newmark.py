@@ -52,13 +52,17 @@ class NewmarkBeta:
     def consistent_acceleration(self) -> tuple[np.ndarray, np.ndarray]:
         """Solve [[M, Phi_q^T], [Phi_q, 0]] [a; lambda] = [Q; -(Phi_q v)_q v] at the current state."""
         p, n, h = self.problem, self.n, 1e-7
-        Q, _, _ = p.forces(self.t, self.q, self.v)
+        Q = self.generalized_force()
         _, Phi_q = p.constraints(self.q)
         _, Phi_q_ahead = p.constraints(self.q + h * self.v)
         gamma_c = -((Phi_q_ahead - Phi_q) / h) @ self.v
         A = np.block([[p.M, Phi_q.T], [Phi_q, np.zeros((self.m, self.m))]])
         sol = np.linalg.solve(A, np.concatenate([Q, gamma_c]))
         return sol[:n], sol[n:]
+
+    def generalized_force(self) -> np.ndarray:
+        """Q(q, v) at the current state (the tangents are not needed here)."""
+        return self.problem.forces(self.t, self.q, self.v)[0]
 
     def step(self, h: float) -> StepResult:
         """One step of size h; on success the state moves to t + h."""

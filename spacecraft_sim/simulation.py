@@ -166,6 +166,12 @@ class Simulation:
                 'factorizations': s.n_factorizations, 'failed_steps': s.n_failed,
                 'last_step_wall': self.last_step_wall, 'wall_time': self.wall_time}
 
+    def attitude(self) -> tuple[np.ndarray, float]:
+        """(theta, yaw) now, for free: every accepted step sets the model's unwrapping
+        references to exactly these values (SpacecraftModel.accept, kernels._accept), so a
+        sample needs no evaluation (model.angles/yaw cost ~30 us in numpy)."""
+        return self.model.theta_ref.copy(), float(self.model.yaw_ref)
+
     def constraint_violation(self) -> float:
         phi, _ = self.model.constraints(self.solver.q)
         return float(np.max(np.abs(phi))) if len(phi) else 0.0

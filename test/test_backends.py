@@ -122,17 +122,37 @@ def test_modified_newton_stays_on_the_full_newton_solution(scenario):
     np.testing.assert_allclose(full.latch_times, mod.latch_times, rtol=0, atol=1e-6)
 
 
-def test_outputs_work_on_the_fast_path():
-    cfg = load_config('config/rigid_ideal.yaml', {'solver.backend': 'numba'})
+@pytest.mark.parametrize('scenario, t_end', [('rigid_ideal', 0.05), ('flexible_clearance', 0.3)])
+def test_outputs_work_on_the_fast_path(scenario, t_end):
+    """At one state, every output of the numba solver (the reactions of the consistent
+    solve use Q from the compiled assembly) equals that of a numpy NewmarkBeta on the same
+    model; attitude() is model.angles/yaw."""
+    cfg = load_config(f'config/{scenario}.yaml', {'solver.backend': 'numba'})
     sim = Simulation(cfg)
-    sim.advance(0.05)
+    sim.advance(t_end)
+    while sim.model.contacts and not any(c.penetration > 0.0 for c in sim.model.contacts):
+        sim.advance(sim.t + 0.001)          # stop at a state in contact
+    fast = sim.solver
     o = sim.outputs()
-    ref = Simulation(cfg.replace(**{'solver.backend': 'numpy'}))
-    ref.advance(0.05)
-    r = ref.outputs()
-    assert abs(o.yaw - r.yaw) <= 1e-12 and np.max(np.abs(o.theta - r.theta)) <= 1e-12
-    assert abs(o.energy - r.energy) <= 1e-9
-    assert sim.stats()['steps'] == ref.stats()['steps'] == 250
+    a_fast, lam_fast = fast.consistent_acceleration()
+    sim.solver = NewmarkBeta(sim.model, fast.t, fast.q, fast.v)
+    r = sim.outputs()
+    a_ref, lam_ref = sim.solver.consistent_acceleration()
+    sim.solver = fast
+    for name in ('t', 'x', 'y', 'yaw', 'vx', 'vy', 'yaw_rate', 'theta', 'theta_rate',
+                 'joint_torque', 'ccl_torque', 'energy'):
+        np.testing.assert_array_equal(getattr(o, name), getattr(r, name), err_msg=name)
+    scale = 1.0 + np.max(np.abs(r.hub_force))
+    assert np.max(np.abs(o.hub_force - r.hub_force)) <= 1e-9 * scale
+    assert abs(o.hub_torque - r.hub_torque) <= 1e-9 * (1.0 + abs(r.hub_torque))
+    np.testing.assert_array_equal(o.contact_force, r.contact_force)
+    assert np.max(np.abs(a_fast - a_ref)) <= 1e-9 * (1.0 + np.max(np.abs(a_ref)))
+    assert np.max(np.abs(lam_fast - lam_ref)) <= 1e-9 * (1.0 + np.max(np.abs(lam_ref)))
+    theta, yaw = sim.attitude()           # set by the compiled accept: equal to round-off
+    np.testing.assert_allclose(theta, sim.model.angles(fast.q), rtol=0, atol=1e-12)
+    assert abs(yaw - sim.model.yaw(fast.q)) <= 1e-12
+    if scenario == 'flexible_clearance':
+        assert np.max(np.abs(r.contact_force)) > 1.0      # the contact forces were exercised
 
 
 def test_unsupported_configurations_fall_back_to_numpy(caplog):
