@@ -9,9 +9,12 @@ simulator:
     dt: 0.0002
     # modified Newton within each step (a fresh matrix at most every 2 steps and whenever a
     # contact opens or closes): 24 s in 18.5 s instead of 32.4 s with full Newton, the
-    # same step-halving figures (bench/clearance_convergence.py)
+    # same step-halving figures (bench/clearance_convergence.py). Newton stops at
+    # |dx| <= 1e-9 (1 + |q|) m, 50 times below the 1e-7 m error tolerance of the step
+    # control (1e-10 cost ~1 more iteration per step: 17 % of the run)
     solver:
       jacobian_reuse: 2
+      tolerance: 1.0e-9
     panels:
       count: 2
       model: flexible

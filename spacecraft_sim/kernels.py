@@ -41,7 +41,7 @@ from numba import njit
 
 from .banded import band_lu, band_solve
 from .kernel_clearance import accept_contacts, add_contacts, contact_error
-from .stepping import GROW, SAFETY, SHRINK
+from .stepping import ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK
 from .kernel_forces import (FastArrays, Work, assemble, hub_yaw, joint_angles,  # noqa: F401
                             make_work)
 
@@ -49,6 +49,7 @@ RHO_REFRESH = 0.25      # modified Newton: refresh the matrix if |dx_k| > RHO_RE
 MAX_HALVINGS = 6        # as Simulation._step
 MAX_ITER_MODIFIED = 10  # modified Newton gives up after this many, then full Newton
 ITER_STALE = 3         # modified Newton: a step needing more iterations refreshes the matrix
+KI, KP = 0.3 / 3.0, 0.6 / 3.0
 H_CHANGE = 1e-3         # relative step change that forces a refactorisation
 
 
@@ -281,7 +282,8 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
                        piv, meta, counters, ctl, a_prev):
     """stepping.ErrorControlledStepper.advance + Simulation._step in one loop: local-error
     control on the clearance joints' eccentricities (see stepping.py).
-    ctl = [next step, rejected steps, smallest step, previous step (0: none)], a_prev: the
+    ctl = [next step, rejected steps, smallest step, previous step (0: none), previous
+    error estimate], a_prev: the
     previous step's initial acceleration; returns as :func:`advance`."""
     h_min = min(h_min, h_max)
     eps = 1e-6 * h_max
@@ -308,7 +310,10 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
                 err = contact_error(P, a_prev, ctl[3], W.s_a, a, hh)
                 ratio = SAFETY * (err_tol / err) ** (1.0 / 3.0) if err > 0.0 else GROW
                 if err <= err_tol or hh <= h_min * (1.0 + 1e-9):
-                    propose = min(h_max, max(h_min, hh * min(GROW, max(SHRINK, ratio))))
+                    e_n = max(err, ERR_FLOOR * err_tol)          # ErrorControlledStepper.pi_factor
+                    pi = SAFETY * (err_tol / e_n) ** K_I * (ctl[4] / e_n) ** K_P
+                    ctl[4] = e_n
+                    propose = min(h_max, max(h_min, hh * min(GROW, max(SHRINK, pi))))
                     ctl[2] = min(ctl[2], hh)
                     a_prev[:] = W.s_a
                     ctl[3] = hh

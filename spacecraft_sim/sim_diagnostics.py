@@ -4,7 +4,9 @@
 failure); ``diagnostic_status`` turns it, with the previous snapshot, into the level
 ('OK', 'WARN', 'ERROR'), the one-line message and the key-value pairs that
 ``ros_messages.diagnostics`` publishes. Rates (achieved real-time factor, wall time and
-Newton iterations per step, rejected commands) are differences between the two snapshots.
+Newton iterations per step, rejected commands) are differences between the two snapshots;
+the odometry publication intervals (mean, standard deviation, maximum in wall ms) are those
+of the last second.
 Pure Python: no rclpy, so it can be checked without a ROS graph.
 """
 from __future__ import annotations
@@ -29,6 +31,8 @@ class NodeSnapshot:
     held: float                     # torque applied now [N m]
     rejected: int                   # torque commands rejected so far
     last_rejection: str
+    publish_intervals: tuple = ()   # wall intervals (s) between /spacecraft/odom publications
+                                    # since the previous snapshot
 
 
 def diagnostic_status(s: NodeSnapshot, prev: Optional[NodeSnapshot],
@@ -58,6 +62,13 @@ def diagnostic_status(s: NodeSnapshot, prev: Optional[NodeSnapshot],
             level = 'WARN'
             notes.append(f'{s.rejected - prev.rejected} torque commands rejected')
     values['newton_iterations'] = s.stats['newton_iterations']
+    if len(s.publish_intervals) > 1:
+        gaps = s.publish_intervals
+        mean = sum(gaps) / len(gaps)
+        std = math.sqrt(sum((g - mean) ** 2 for g in gaps) / len(gaps))
+        values['odom_interval_mean_ms'] = f'{1e3 * mean:.3f}'
+        values['odom_interval_std_ms'] = f'{1e3 * std:.3f}'
+        values['odom_interval_max_ms'] = f'{1e3 * max(gaps):.3f}'
     if s.command_state == 'timed out':
         level = 'WARN'
         notes.append('torque command timed out: zero torque')

@@ -88,7 +88,8 @@ class SimulatorNode(Node):
         self._timed_out = False
         self._lock_cmds: dict[int, float] = {}   # lockstep: stamp ns -> torque
         self.last_outputs = None
-        self._reset_schedule()
+        self._odom_walls: list[float] = []      # wall times of the odometry publications
+        self._reset_schedule()                  # (since the last diagnostics or anchor)
         self._diag_prev = None
 
         qos = QoSProfile(depth=100)
@@ -123,6 +124,7 @@ class SimulatorNode(Node):
     def _anchor(self) -> None:
         self._wall0, self._sim0 = time.monotonic(), self.sim.t
         self._diag_prev = None
+        self._odom_walls = []
 
     # --- stepping thread ------------------------------------------------------------------
     def start(self) -> None:
@@ -176,6 +178,8 @@ class SimulatorNode(Node):
         if ctrl or (pub and not self.lockstep):
             self._odom_msg = rm.odometry(o, st)
             self.pub_odom.publish(self._odom_msg)
+            with self._cv:
+                self._odom_walls.append(time.monotonic())
         if pub:
             self.pub_joints.publish(rm.joint_state(o, st))
             for p, msg in zip(self.pub_contact, rm.contact_wrenches(o, st)):
@@ -333,7 +337,10 @@ class SimulatorNode(Node):
                 rtf=self.rtf, lockstep=self.lockstep, waiting=self._phase == 'await',
                 command_state=command_state,
                 held=self._command if command_state in ('lockstep', 'active') else 0.0,
-                rejected=self.rejected, last_rejection=self.last_rejection)
+                rejected=self.rejected, last_rejection=self.last_rejection,
+                publish_intervals=tuple(b - a for a, b in zip(self._odom_walls,
+                                                               self._odom_walls[1:])))
+            self._odom_walls = self._odom_walls[-1:]
             prev, self._diag_prev = self._diag_prev, snap
         level, message, values = diagnostic_status(snap, prev, self._joint_models)
         try:

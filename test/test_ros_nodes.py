@@ -195,6 +195,11 @@ def test_messages_content_and_diagnostics(paced):
     assert any(lv == b'\x01' and 'rejected' in msg for lv, msg, _ in diags)   # WARN then
     assert 'newton_iterations_per_step' in final[2] and 'energy' in final[2]
     assert final[2]['joint_1_contact'] == 'ideal joint'
+    # the node's own odometry publication intervals: 1 / (100 Hz x factor 0.5) = 20 ms
+    period_ms = 1e3 / (PUBLISH_RATE * RTF)
+    assert abs(float(final[2]['odom_interval_mean_ms']) / period_ms - 1) < 0.05, final[2]
+    assert float(final[2]['odom_interval_std_ms']) < period_ms / 2, final[2]
+    assert float(final[2]['odom_interval_max_ms']) >= float(final[2]['odom_interval_mean_ms'])
 
 
 def test_services_parameters_and_shutdown(paced):
