@@ -11,7 +11,8 @@ achieved over the interval (from /diagnostics sim_time stamps), the resident mem
 from /proc) of each process, the bag size, and the simulator's diagnostics level / command
 state, and the standard deviation of the wall-clock intervals between /spacecraft/odom
 messages received over the interval (the 100 Hz publication jitter as a subscriber sees
-it, DDS delivery included). At the end: memory growth of each process over the second half of the run (a linear
+it, DDS delivery included) next to the simulator's own figure (the /diagnostics
+``odom_interval_std_ms`` of the publication calls, averaged over the interval). At the end: memory growth of each process over the second half of the run (a linear
 fit, MB/min; target flat), the mean and minimum achieved factor, and the recorder's
 message counts from metadata.yaml after a SIGINT.
 """
@@ -86,14 +87,15 @@ def main(argv=None) -> int:
     ctx = Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     node = Node('soak_probe', context=ctx)
-    diags = []                      # (wall, sim_time, level, message, command_state)
+    diags = []          # (wall, sim_time, level, message, command_state, node odom std ms)
 
     def on_diag(msg):
         st = msg.status[0]
         v = {kv.key: kv.value for kv in st.values}
         diags.append((time.monotonic(), float(v.get('sim_time', 'nan')), st.level[0]
                       if isinstance(st.level, bytes) else int(st.level), st.message,
-                      v.get('command_state', '?')))
+                      v.get('command_state', '?'),
+                      float(v.get('odom_interval_std_ms', 'nan'))))
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
     from nav_msgs.msg import Odometry
     odom = []                       # wall arrival times of /spacecraft/odom
@@ -127,7 +129,8 @@ def main(argv=None) -> int:
         print(f'closed loop after {t0 - t_wait:.1f} s; soak for {args.duration:g} s; '
               f'logs and bag in {out}')
         print(f'{"wall s":>7} {"sim s":>9} {"RTF":>6} {"sim MB":>7} {"ctl MB":>7} '
-              f'{"rec MB":>7} {"bag MB":>7} {"odom sd ms":>10}  level / command / message')
+              f'{"rec MB":>7} {"bag MB":>7} {"odom sd ms":>10} {"node sd ms":>10}  '
+              f'level / command / message')
         n_odom = len(odom)
         last = None
         next_t = t0
@@ -139,12 +142,15 @@ def main(argv=None) -> int:
                     float('nan')
                 gaps = np.diff(odom[max(n_odom - 1, 0):])
                 n_odom = len(odom)
+                node_sd = [x[5] for x in diags if last and x[0] > last[0]]
                 row = (now - t0, d[1], rtf, *(rss_mb(p.pid) for p in procs.values()),
-                       dir_mb(out / 'bag'), 1e3 * gaps.std() if len(gaps) > 1 else np.nan)
+                       dir_mb(out / 'bag'), 1e3 * gaps.std() if len(gaps) > 1 else np.nan,
+                       float(np.nanmean(node_sd)) if node_sd else np.nan)
                 rows.append(row)
                 level = 'OK WARN ERROR STALE'.split()[d[2]]
                 print(f'{row[0]:7.0f} {row[1]:9.2f} {row[2]:6.3f} {row[3]:7.1f} {row[4]:7.1f} '
-                      f'{row[5]:7.1f} {row[6]:7.1f} {row[7]:10.3f}  {level} / {d[4]} / {d[3]}',
+                      f'{row[5]:7.1f} {row[6]:7.1f} {row[7]:10.3f} {row[8]:10.3f}  '
+                      f'{level} / {d[4]} / {d[3]}',
                       flush=True)
                 last = d
                 if now - t0 >= args.duration:
@@ -178,6 +184,9 @@ def main(argv=None) -> int:
     gaps = np.diff([w for w in odom if t0 <= w <= t0 + a[-1, 0]])
     print(f'/spacecraft/odom: {len(gaps) + 1} messages, intervals mean {1e3 * gaps.mean():.3f} ms, '
           f'std {1e3 * gaps.std():.3f} ms, max {1e3 * gaps.max():.1f} ms')
+    node_sd = [d[5] for d in diags if t0 <= d[0] <= t0 + a[-1, 0]]
+    print(f'simulator-side odometry publication interval std (diagnostics, per second): '
+          f'mean {np.nanmean(node_sd):.3f} ms, max {np.nanmax(node_sd):.3f} ms')
     warn = sum(1 for d in diags if d[2] == 1)
     err = sum(1 for d in diags if d[2] == 2)
     print(f'diagnostics: {len(diags)} messages, {warn} WARN, {err} ERROR')

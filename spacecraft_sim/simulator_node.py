@@ -118,6 +118,7 @@ class SimulatorNode(Node):
         """Event indices from the current sim time (call with the lock held)."""
         self.schedule.reset(self.sim.t)
         self._phase = 'publish'
+        self._due = None                         # events taken by _advance, not yet published
         self._await_ns = None
         self._anchor()
 
@@ -156,14 +157,21 @@ class SimulatorNode(Node):
                 with self._cv:
                     self.failure = (self.sim.t, f'internal error: {err}')
 
+    def _take_due(self) -> tuple:
+        """(t, publish, marker, control boundary, outputs or None, q or None) of the events
+        due now (lock held). _advance calls it before pacing, so that the ~0.5 ms of
+        Simulation.outputs() is spent before the sleep, not between wake-up and publish."""
+        t = self.sim.t
+        pub, mark, ctrl = self.schedule.take_due(t)
+        o = self.sim.outputs() if (pub or mark or ctrl) else None
+        return t, pub, mark, ctrl, o, self.sim.solver.q.copy() if mark else None
+
     def _publish_due(self) -> None:
         with self._cv:
             if self._phase != 'publish':
                 return
-            t = self.sim.t
-            pub, mark, ctrl = self.schedule.take_due(t)
-            o = self.sim.outputs() if (pub or mark or ctrl) else None
-            q = self.sim.solver.q.copy() if mark else None
+            due, self._due = self._due, None
+            t, pub, mark, ctrl, o, q = due if due is not None else self._take_due()
             if o is not None:
                 self.last_outputs = o
             if ctrl:
@@ -229,6 +237,7 @@ class SimulatorNode(Node):
             else:
                 fail = False
                 self._phase = 'pace'
+                self._due = self._take_due()
         if fail:
             self._publish_diagnostics()
 
