@@ -9,7 +9,7 @@ closes the loop (pd_controller at 100 Hz), records the default topics, and every
 ``--interval`` seconds prints one row: wall time, simulated time, the real-time factor
 achieved over the interval (from /diagnostics sim_time stamps), the resident memory (RSS,
 from /proc) of each process, the bag size, and the simulator's diagnostics level / command
-state, and the standard deviation of the wall-clock intervals between /spacecraft/odom
+state and the CPU use of each process over the interval, and the standard deviation of the wall-clock intervals between /spacecraft/odom
 messages received over the interval (the 100 Hz publication jitter as a subscriber sees
 it, DDS delivery included) next to the simulator's own figure (the /diagnostics
 ``odom_interval_std_ms`` of the publication calls, averaged over the interval). At the end: memory growth of each process over the second half of the run (a linear
@@ -42,6 +42,15 @@ def rss_mb(pid: int) -> float:
     except OSError:
         pass
     return float('nan')
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process (and its reaped children) from /proc."""
+    try:
+        f = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return sum(int(x) for x in f[11:15]) / os.sysconf('SC_CLK_TCK')
+    except (OSError, IndexError, ValueError):
+        return float('nan')
 
 
 def dir_mb(path: Path) -> float:
@@ -133,6 +142,7 @@ def main(argv=None) -> int:
               f'level / command / message')
         n_odom = len(odom)
         last = None
+        cpu_prev, w_prev = None, t0
         next_t = t0
         while True:
             now = time.monotonic()
@@ -143,6 +153,10 @@ def main(argv=None) -> int:
                 gaps = np.diff(odom[max(n_odom - 1, 0):])
                 n_odom = len(odom)
                 node_sd = [x[5] for x in diags if last and x[0] > last[0]]
+                cpu = {n: cpu_seconds(p.pid) for n, p in procs.items()}
+                busy = ' '.join(f'{n[:3]} {100 * (cpu[n] - cpu_prev[n]) / (now - w_prev):3.0f}%'
+                                for n in procs) if cpu_prev else ''
+                cpu_prev, w_prev = cpu, now
                 row = (now - t0, d[1], rtf, *(rss_mb(p.pid) for p in procs.values()),
                        dir_mb(out / 'bag'), 1e3 * gaps.std() if len(gaps) > 1 else np.nan,
                        float(np.nanmean(node_sd)) if node_sd else np.nan)
@@ -150,7 +164,7 @@ def main(argv=None) -> int:
                 level = 'OK WARN ERROR STALE'.split()[d[2]]
                 print(f'{row[0]:7.0f} {row[1]:9.2f} {row[2]:6.3f} {row[3]:7.1f} {row[4]:7.1f} '
                       f'{row[5]:7.1f} {row[6]:7.1f} {row[7]:10.3f} {row[8]:10.3f}  '
-                      f'{level} / {d[4]} / {d[3]}',
+                      f'{level} / {d[4]} / {d[3]}' + (f' / CPU {busy}' if busy else ''),
                       flush=True)
                 last = d
                 if now - t0 >= args.duration:

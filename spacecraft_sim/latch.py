@@ -71,10 +71,25 @@ class Latches:
                 np.where(on, w * dbv, 0.0))
 
     def potential(self, theta) -> float:
-        """Stop potential K pen^(e+1)/(e+1) of engaged latches (STEP weight taken as 1)."""
-        pen = np.maximum(theta - self.angle - self.gap, 0.0) + \
-            np.maximum(self.angle - self.gap - theta, 0.0)
-        return float(np.sum(np.where(self.engaged, self.k * pen ** (self.e + 1) / (self.e + 1), 0.0)))
+        """Elastic potential of the engaged latches: V with -dV/dtheta = STEP weight times
+        the BISTOP spring term (the damping term is not conservative), zero in the free band.
+
+        Above the band (theta > theta_L - 0.01: weight 1) V = K pen^(e+1) / (e+1). Below it
+        V(theta) = int_theta^x3 w(s) K (x3 - s)^e ds: closed form down to theta_L - 0.01, the
+        STEP ramp by 8-point Gauss-Legendre (a smooth integrand there: x3 - s >= 0.009 rad),
+        constant below theta_L - 0.02 where the weight is 0."""
+        theta = np.asarray(theta, float)
+        k, e, tl = self.k, self.e, self.angle
+        x3, x4 = tl - self.gap, tl + self.gap
+        lo, hi = tl - self.ramp_start, tl - self.ramp_end
+        upper = k * np.maximum(theta - x4, 0.0) ** (e + 1) / (e + 1)
+        full = k * np.maximum(x3 - np.maximum(theta, hi), 0.0) ** (e + 1) / (e + 1)
+        a = np.clip(theta, lo, hi)                        # ramp part: int_a^hi w(s) K (x3-s)^e
+        x, wq = np.polynomial.legendre.leggauss(8)
+        s = 0.5 * (a + hi)[:, None] + 0.5 * (hi - a)[:, None] * x[None, :]
+        w, _ = step(s, lo[:, None], 0.0, hi[:, None], 1.0)
+        ramp = 0.5 * (hi - a) * np.sum(wq * w * k * (x3[:, None] - s) ** e, axis=1)
+        return float(np.sum(np.where(self.engaged, upper + full + ramp, 0.0)))
 
     def engage(self, theta) -> np.ndarray:
         """Engage latches whose joint reached its latch angle; returns the newly engaged mask."""

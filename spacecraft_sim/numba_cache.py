@@ -12,18 +12,25 @@ Base directory: ``NUMBA_CACHE_DIR`` if the user set it; else the package's
 ``__pycache__`` if writable; else ``~/.cache/spacecraft_sim/numba`` (an installed package
 directory may be read-only). :func:`configure` must run before the first ``@njit(cache=
 True)`` decoration (numba fixes a function's cache location then); the kernel modules
-call it at import.
+call it at import. A newly keyed directory replaces the older ones: :func:`prune_stale`
+removes sibling ``numba-<hash>`` directories untouched for PRUNE_AGE seconds (a younger one
+may belong to another version running right now).
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import re
+import shutil
+import time
 
 KERNEL_SOURCES = ('banded.py', 'kernel_forces.py', 'kernel_clearance.py', 'kernels.py',
                   'stepping.py')
 _PKG_DIR = os.path.dirname(os.path.abspath(__file__))
 _USER_DIR = os.environ.get('NUMBA_CACHE_DIR')
 _configured: str | None = None
+PRUNE_AGE = 3600.0              # s: keyed cache directories older than this may be removed
+_KEYED = re.compile(r'numba-[0-9a-f]{12}')
 
 
 def source_hash() -> str:
@@ -45,12 +52,33 @@ def _base() -> str:
     return os.path.join(os.path.expanduser('~'), '.cache', 'spacecraft_sim', 'numba')
 
 
+def prune_stale(base: str, keep: str, min_age: float = PRUNE_AGE) -> list[str]:
+    """Remove the keyed cache directories in base other than keep that were last modified
+    more than min_age seconds ago; returns their names."""
+    removed = []
+    now = time.time()
+    for name in os.listdir(base):
+        path = os.path.join(base, name)
+        if name == keep or not _KEYED.fullmatch(name) or not os.path.isdir(path):
+            continue
+        try:
+            if now - os.path.getmtime(path) > min_age:
+                shutil.rmtree(path)
+                removed.append(name)
+        except OSError:
+            pass
+    return removed
+
+
 def configure() -> str:
     """Point numba's cache at the keyed directory (idempotent); returns the directory."""
     global _configured
     if _configured is None:
-        path = os.path.join(_base(), f'numba-{source_hash()}')
-        os.makedirs(path, exist_ok=True)
+        base, key = _base(), f'numba-{source_hash()}'
+        path = os.path.join(base, key)
+        if not os.path.isdir(path):
+            os.makedirs(path, exist_ok=True)
+            prune_stale(base, key)
         import numba
         numba.config.CACHE_DIR = path     # this process only: exporting NUMBA_CACHE_DIR
         _configured = path                # would make child processes nest the key again

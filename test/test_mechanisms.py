@@ -6,7 +6,7 @@ import pytest
 
 from spacecraft_sim import ncf
 from spacecraft_sim.angles import AngleMap, angle_gradient, angle_hessian
-from spacecraft_sim.latch import bistop, step
+from spacecraft_sim.latch import Latches, bistop, step
 from spacecraft_sim.springs import SpringsAndCable
 
 
@@ -102,3 +102,26 @@ def test_bistop_branches():
     # a stop never pulls: fast rebound with damping larger than spring is clipped to 0
     t = bistop(np.array([x4 + 1e-5]), np.array([-100.0]), x3, x4, k, e, c, d)[0][0]
     assert t == 0.0
+
+
+@pytest.mark.parametrize('offset', [-0.03, -0.02, -0.017, -0.013, -0.01, -0.005, -0.0011,
+                                    0.0, 0.0015, 0.004])
+def test_latch_potential_is_the_work_of_the_weighted_stop(offset):
+    """-dV/dtheta equals the STEP-weighted BISTOP torque without damping (spec: K_bs 5e5,
+    e 1.5, gap 1e-3, ramp theta_L - 0.02 .. - 0.01), also on the ramp below the stop where
+    the weight is between 0 and 1; V is continuous and zero in the free band."""
+    lat = Latches([math.pi / 2], 5e5, 1.5, 0.0, 1e-3, 1e-3)
+    lat.engaged[:] = True
+    th = math.pi / 2 + offset
+    h = 1e-7
+    fd = -(lat.potential([th + h]) - lat.potential([th - h])) / (2 * h)
+    tau = lat.torque(np.array([th]), np.array([0.0]))[0][0]
+    assert fd == pytest.approx(tau, rel=1e-6, abs=1e-6)
+    if abs(offset) < 1e-3:
+        assert lat.potential([th]) == 0.0
+    # the ramp's share: V at theta_L - 0.02 exceeds the unweighted stop integral up to
+    # theta_L - 0.01 and falls short of the unweighted one up to theta_L - 0.02
+    if offset == -0.02:
+        v = lat.potential([th])
+        unweighted = lambda depth: 5e5 * depth ** 2.5 / 2.5             # noqa: E731
+        assert unweighted(0.009) < v < unweighted(0.019)

@@ -2,6 +2,7 @@
 edit of a callee's file or of a constant module (numba alone only watches the defining
 file) compiles afresh; and it falls back to the user's cache when the package is read-only."""
 import os
+import time
 import shutil
 
 import pytest
@@ -37,3 +38,17 @@ def test_kernels_use_the_keyed_directory():
     assert numba.config.CACHE_DIR == path and os.path.isdir(path)
     # not exported: a child process must key its own cache, not nest this one
     assert os.environ.get('NUMBA_CACHE_DIR') != path
+
+
+def test_a_new_key_prunes_only_old_keyed_directories(tmp_path):
+    from spacecraft_sim import numba_cache
+    old, young, current = (tmp_path / f'numba-{c * 12}' for c in 'abc')
+    other = tmp_path / 'numba-notakey'
+    for d in (old, young, current, other):
+        d.mkdir()
+    (old / 'kernels.nbi').write_text('x')
+    past = time.time() - 2 * numba_cache.PRUNE_AGE
+    os.utime(old, (past, past))
+    os.utime(other, (past, past))
+    assert numba_cache.prune_stale(str(tmp_path), current.name) == [old.name]
+    assert not old.exists() and young.exists() and current.exists() and other.exists()
