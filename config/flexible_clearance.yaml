@@ -8,10 +8,11 @@ simulator:
     scenario: flexible_clearance
     dt: 0.0002
     # modified Newton within each step (a fresh matrix at most every 2 steps and whenever a
-    # contact opens or closes): 24 s in 18.5 s instead of 32.4 s with full Newton, the
-    # same step-halving figures (bench/clearance_convergence.py). Newton stops at
-    # |dx| <= 1e-9 (1 + |q|) m, 50 times below the 1e-7 m error tolerance of the step
-    # control (1e-10 cost ~1 more iteration per step: 17 % of the run)
+    # contact opens or closes): 24 s in 15.9 s instead of 26.7 s with full Newton
+    # (bench/results.md); the step-halving figures (bench/clearance_convergence.py) were
+    # the same with full Newton when this was chosen.
+    # Newton stops at |dx| <= 1e-9 (1 + |q|) m, 50 times below the 1e-7 m error tolerance
+    # of the step control (1e-10 cost ~1 more iteration per step: 17 % of the run)
     solver:
       jacobian_reuse: 2
       tolerance: 1.0e-9

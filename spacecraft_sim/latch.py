@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)     # the ramp quadrature of potential()
+
 
 def step(x, x0, h0, x1, h1):
     """ADAMS STEP (Eq. 6) and its derivative d/dx."""
@@ -78,6 +80,8 @@ class Latches:
         V(theta) = int_theta^x3 w(s) K (x3 - s)^e ds: closed form down to theta_L - 0.01, the
         STEP ramp by 8-point Gauss-Legendre (a smooth integrand there: x3 - s >= 0.009 rad),
         constant below theta_L - 0.02 where the weight is 0."""
+        if not self.engaged.any():
+            return 0.0
         theta = np.asarray(theta, float)
         k, e, tl = self.k, self.e, self.angle
         x3, x4 = tl - self.gap, tl + self.gap
@@ -85,10 +89,9 @@ class Latches:
         upper = k * np.maximum(theta - x4, 0.0) ** (e + 1) / (e + 1)
         full = k * np.maximum(x3 - np.maximum(theta, hi), 0.0) ** (e + 1) / (e + 1)
         a = np.clip(theta, lo, hi)                        # ramp part: int_a^hi w(s) K (x3-s)^e
-        x, wq = np.polynomial.legendre.leggauss(8)
-        s = 0.5 * (a + hi)[:, None] + 0.5 * (hi - a)[:, None] * x[None, :]
+        s = 0.5 * (a + hi)[:, None] + 0.5 * (hi - a)[:, None] * _GL_X[None, :]
         w, _ = step(s, lo[:, None], 0.0, hi[:, None], 1.0)
-        ramp = 0.5 * (hi - a) * np.sum(wq * w * k * (x3[:, None] - s) ** e, axis=1)
+        ramp = 0.5 * (hi - a) * np.sum(_GL_W * w * k * (x3[:, None] - s) ** e, axis=1)
         return float(np.sum(np.where(self.engaged, upper + full + ramp, 0.0)))
 
     def engage(self, theta) -> np.ndarray:

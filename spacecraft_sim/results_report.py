@@ -104,7 +104,13 @@ def write_report(names, hs: dict, out: Path, figs: dict, wall: float = 0.0, note
           '(half peak-to-peak): undamped flexible panels keep ringing and the latches chatter. '
           '"rel. yaw increment" is the yaw of a run minus that of the ideal-joint reference, '
           'at the end of the common span. Peak contact force is the largest normal force of '
-          'any step (not only the 0.01 s samples); the figures show sampled values.', '']
+          'any step (not only the 0.01 s samples); the figures show sampled values. '
+          'With clearance joints, the peak forces and the yaw increments of a few 1e-5 rad '
+          'depend on the sequence of individual impacts, which changes with the solver '
+          'settings (docs/results/clearance_convergence.md, '
+          'flexible_latch_peak_sensitivity.md): a verdict resting on their order (C3, C4) '
+          'can change when the step control does; latch times and the 20-24 s means do '
+          'not move at that scale.', '']
     for n in names:
         st = STUDIES[n]
         L += [f'## {st.title} ({st.figures}) - `{n}`', '']
