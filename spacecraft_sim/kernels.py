@@ -49,7 +49,6 @@ RHO_REFRESH = 0.25      # modified Newton: refresh the matrix if |dx_k| > RHO_RE
 MAX_HALVINGS = 6        # as Simulation._step
 MAX_ITER_MODIFIED = 10  # modified Newton gives up after this many, then full Newton
 ITER_STALE = 3         # modified Newton: a step needing more iterations refreshes the matrix
-KI, KP = 0.3 / 3.0, 0.6 / 3.0
 H_CHANGE = 1e-3         # relative step change that forces a refactorisation
 
 
