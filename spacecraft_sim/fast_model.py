@@ -263,7 +263,7 @@ class FastNewmark(NewmarkBeta):
 
     # state exchange with the numpy objects --------------------------------------------
     def _arrays(self, peak=None):
-        for name in ('q', 'v', 'a', 'lam'):
+        for name in ('q', 'v', 'a', 'lam', 'a_pred'):
             arr = getattr(self, name)
             if not (isinstance(arr, np.ndarray) and arr.dtype == float and arr.flags.c_contiguous):
                 setattr(self, name, np.ascontiguousarray(arr, float))
@@ -305,7 +305,7 @@ class FastNewmark(NewmarkBeta):
         m = self.model
         it = self._k.newmark_step(self.P, self.W, float(h), self.beta, self.gamma, self.tol,
                                   self.max_iter, self.reuse, self._t, self.q, self.v, self.a,
-                                  self.lam, m.theta_ref, self._yaw, self._engaged,
+                                  self.lam, self.a_pred, m.theta_ref, self._yaw, self._engaged,
                                   float(m.hub_torque.command), self._LU, self._piv,
                                   self._meta, self._counters)
         self._sync_back()
@@ -322,7 +322,7 @@ class FastNewmark(NewmarkBeta):
         m, P, k = self.model, self.P, self._k
         steps0 = self._counters[0]
         args = (self.beta, self.gamma, self.tol, self.max_iter, self.reuse, self._t, self.q,
-                self.v, self.a, self.lam, m.theta_ref, self._yaw, self._engaged,
+                self.v, self.a, self.lam, self.a_pred, m.theta_ref, self._yaw, self._engaged,
                 float(m.hub_torque.command), sim.latch_times, self._LU, self._piv, self._meta,
                 self._counters)
         st = sim.stepper

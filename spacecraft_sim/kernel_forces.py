@@ -38,7 +38,7 @@ FastArrays = namedtuple('FastArrays', [
 
 Work = namedtuple('Work', ['Q', 'theta', 'gcol', 'gval', 'theta_dot', 'tau', 'dtau', 'dtau_v',
                            'wm', 'Ke', 'base', 'v_base', 'dq', 'mu', 'qn', 'an', 'vn', 'r', 'rp',
-                           'theta_new', 'cJ', 's_q', 's_v', 's_a', 's_lam'])
+                           'theta_new', 'cJ', 's_q', 's_v', 's_a', 's_lam', 's_ap'])
 
 
 def make_work(n, m, k, n_dir):
@@ -46,7 +46,7 @@ def make_work(n, m, k, n_dir):
     f = np.zeros
     return Work(f(n), f(k), np.zeros((k, 8), np.int64), f((k, 8)), f(k), f(k), f((k, k)),
                 f(k), f(n_dir), f((8, 8)), f(n), f(n), f(n), f(m), f(n), f(n), f(n), f(n + m),
-                f(n + m), f(k), f((4, 10)), f(n), f(n), f(n), f(m))
+                f(n + m), f(k), f((4, 10)), f(n), f(n), f(n), f(m), f((2, n)))
 
 
 _DSGN = np.array([1.0, 1.0, -1.0, -1.0])

@@ -53,7 +53,7 @@ H_CHANGE = 1e-3         # relative step change that forces a refactorisation
 
 
 @njit(cache=True, error_model='numpy')
-def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, theta_ref,
+def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap, theta_ref,
                  yaw_ref, engaged, command, LU, piv, meta, counters):
     """One Newmark-beta step of size h (newmark.NewmarkBeta.step); state arrays updated in
     place on success. t, yaw_ref, command: 1-element arrays / float.
@@ -70,7 +70,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, th
     for i in range(n):
         base[i] = h * v[i] + h * h * (0.5 - beta) * a[i]
         v_base[i] = v[i] + h * (1.0 - gamma) * a[i]
-        dq[i] = base[i] + bh2 * a[i]
+        dq[i] = base[i] + bh2 * (ap[0, i] + a[i] - ap[1, i])     # predictor (newmark.py)
     for i in range(m):
         mu[i] = bh2 * lam[i]
     qscale = 0.0
@@ -144,6 +144,8 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, th
             for i in range(n):
                 an[i] = (dq[i] - base[i]) / bh2
                 q[i] = q[i] + dq[i]
+                ap[1, i] = ap[0, i]
+                ap[0, i] = a[i]
                 a[i] = an[i]
                 v[i] = v_base[i] + gh * an[i]
             for i in range(m):
@@ -164,15 +166,15 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, th
 
 
 @njit(cache=True, error_model='numpy')
-def _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, theta_ref, yaw_ref,
-              engaged, command, LU, piv, meta, counters):
+def _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap, theta_ref,
+              yaw_ref, engaged, command, LU, piv, meta, counters):
     """newmark_step; with a kept matrix (reuse > 0) a failure is retried with full Newton."""
     if newmark_step(P, W, h, beta, gamma, tol, min(max_iter, MAX_ITER_MODIFIED) if reuse > 0
-                    else max_iter, reuse, t, q, v, a, lam, theta_ref, yaw_ref, engaged, command,
-                    LU, piv, meta, counters) > 0:
+                    else max_iter, reuse, t, q, v, a, lam, ap, theta_ref, yaw_ref, engaged,
+                    command, LU, piv, meta, counters) > 0:
         return True
     return reuse > 0 and newmark_step(P, W, h, beta, gamma, tol, max_iter, 0, t, q, v, a, lam,
-                                      theta_ref, yaw_ref, engaged, command, LU, piv, meta,
+                                      ap, theta_ref, yaw_ref, engaged, command, LU, piv, meta,
                                       counters) > 0
 
 
@@ -242,8 +244,8 @@ def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times):
 
 
 @njit(cache=True, error_model='numpy')
-def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, theta_ref,
-            yaw_ref, engaged, command, latch_times, LU, piv, meta, counters):
+def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap,
+            theta_ref, yaw_ref, engaged, command, latch_times, LU, piv, meta, counters):
     """Simulation.advance + Simulation._step + SpacecraftModel.accept in one loop.
     Returns 0 on success, 1 if a step failed after MAX_HALVINGS halvings, 2 if the state
     went non-finite, 3 if a penetration exceeded P.max_pen, 4 if the velocity constraint
@@ -258,7 +260,7 @@ def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, l
         h = remaining / n_steps
         ok = False
         for _ in range(MAX_HALVINGS + 1):
-            if _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam,
+            if _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap,
                          theta_ref, yaw_ref, engaged, command, LU, piv, meta, counters):
                 ok = True
                 break
@@ -277,8 +279,8 @@ def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, l
 
 @njit(cache=True, error_model='numpy')
 def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, max_iter, reuse,
-                       t, q, v, a, lam, theta_ref, yaw_ref, engaged, command, latch_times, LU,
-                       piv, meta, counters, ctl, a_prev):
+                       t, q, v, a, lam, ap, theta_ref, yaw_ref, engaged, command, latch_times,
+                       LU, piv, meta, counters, ctl, a_prev):
     """stepping.ErrorControlledStepper.advance + Simulation._step in one loop: local-error
     control on the clearance joints' eccentricities (see stepping.py).
     ctl = [next step, rejected steps, smallest step, previous step (0: none), previous
@@ -302,9 +304,11 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
                 W.s_v[:] = v
                 W.s_a[:] = a
                 W.s_lam[:] = lam
+                W.s_ap[:] = ap
                 t0 = t[0]
                 if not _try_step(P, W, hh, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam,
-                                 theta_ref, yaw_ref, engaged, command, LU, piv, meta, counters):
+                                 ap, theta_ref, yaw_ref, engaged, command, LU, piv, meta,
+                                 counters):
                     break
                 err = contact_error(P, a_prev, ctl[3], W.s_a, a, hh)
                 ratio = SAFETY * (err_tol / err) ** (1.0 / 3.0) if err > 0.0 else GROW
@@ -322,6 +326,7 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
                 v[:] = W.s_v
                 a[:] = W.s_a
                 lam[:] = W.s_lam
+                ap[:] = W.s_ap
                 counters[0] -= 1
                 ctl[1] += 1.0
                 hh = max(h_min, hh * max(SHRINK, min(ratio, 0.9)))

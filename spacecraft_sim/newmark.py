@@ -12,8 +12,19 @@ and Newton's method solves the residual [beta h^2 (M a + Phi_q^T lambda - Q); Ph
 
     [[M + beta h^2 (H_lambda - Q_q) - gamma h Q_v, Phi_q^T], [Phi_q, 0]].
 
-beta = 1/4, gamma = 1/2 (trapezoidal rule: second order, no numerical damping). Like
-scipy's ``integrate._ivp`` solvers, a step reports success and a message, leaves the state
+beta = 1/4, gamma = 1/2 (trapezoidal rule: second order, no numerical damping).
+
+Newton starts from the predictor a_(n+1) ~ a_(n-1) + a_n - a_(n-2), not a_n. The
+trapezoidal rule leaves an alternating mode a_(n+1) = -a_n (+ smooth) in the accelerations
+and multipliers undamped: it lives in the constraint-reaction directions, q and v see only
+a_n + a_(n+1), and every impact kicks it. After minutes of clearance-joint chatter its
+amplitude was 6e3 m/s^2 against a consistent acceleration of 4e-5 m/s^2 (rigid_clearance,
+200 s, PD): the predictor a_n then missed by 2e-4 m (the whole clearance), full Newton
+needed 13-23 iterations per step instead of 2-3, and the run slowed down as it went
+(real-time factor 13 at 40 s, 1.2 at 340 s, offline). The predictor above continues the mode exactly and
+extrapolates the smooth part linearly; at the first steps the missing history is a_0.
+
+Like scipy's ``integrate._ivp`` solvers, a step reports success and a message, leaves the state
 untouched on failure, and counters are kept for free.
 
 A ``problem`` provides: ``M`` (n, n), ``n_constraints``, ``forces(t, q, v) -> (Q, Q_q, Q_v)``,
@@ -34,7 +45,8 @@ class StepResult:
 
 
 class NewmarkBeta:
-    """State (t, q, v, a, lam) advanced one step at a time by :meth:`step`."""
+    """State (t, q, v, a, lam, and a_pred = [a_(n-1), a_(n-2)]) advanced one step at a time
+    by :meth:`step`."""
 
     def __init__(self, problem, t0: float, q0: np.ndarray, v0: np.ndarray, *,
                  beta: float = 0.25, gamma: float = 0.5, tol: float = 1e-10,
@@ -47,6 +59,7 @@ class NewmarkBeta:
         self.n, self.m = problem.M.shape[0], problem.n_constraints
         self.n_steps = self.n_iterations = self.n_factorizations = self.n_failed = 0
         self.a, self.lam = self.consistent_acceleration()
+        self.a_pred = np.array([self.a, self.a])      # [a_(n-1), a_(n-2)]: the predictor's history
         self._J = np.zeros((self.n + self.m, self.n + self.m))     # iteration matrix buffer
 
     def consistent_acceleration(self) -> tuple[np.ndarray, np.ndarray]:
@@ -73,7 +86,7 @@ class NewmarkBeta:
         # (dq - h v_n - h^2 (1/2 - beta) a_n) / (beta h^2) loses no digits to |q| ~ 1 m.
         base = h * self.v + h * h * (0.5 - beta) * self.a
         v_base = self.v + h * (1.0 - gamma) * self.a
-        dq = base + bh2 * self.a                                     # predictor: a_(n+1) = a_n
+        dq = base + bh2 * (self.a_pred[0] + self.a - self.a_pred[1])            # predictor
         mu = bh2 * self.lam
         J = self._J
         for it in range(1, self.max_iter + 1):
@@ -97,6 +110,7 @@ class NewmarkBeta:
             mu = mu + dx[n:]
             if np.max(np.abs(dx[:n])) <= self.tol * (1.0 + np.max(np.abs(self.q))):
                 a = (dq - base) / bh2
+                self.a_pred = np.array([self.a, self.a_pred[0]])
                 self.t, self.q, self.v, self.a = t1, self.q + dq, v_base + gamma * h * a, a
                 self.lam = mu / bh2
                 self.n_steps += 1

@@ -87,7 +87,7 @@ class ErrorControlledStepper:
         while True:
             # copies: the numba solver's single step updates its arrays in place
             snap = (solver.t, solver.q.copy(), solver.v.copy(), solver.a.copy(),
-                    solver.lam.copy())
+                    solver.lam.copy(), solver.a_pred.copy())
             result = solver.step(h)
             if not result.success:
                 return result
@@ -99,7 +99,7 @@ class ErrorControlledStepper:
                 self.a_prev, self.h_prev = snap[3], h
                 result.h = h
                 return result
-            solver.t, solver.q, solver.v, solver.a, solver.lam = snap
+            solver.t, solver.q, solver.v, solver.a, solver.lam, solver.a_pred = snap
             solver.n_steps -= 1
             self.n_rejected += 1
             h = max(self.h_min, h * max(SHRINK, min(ratio, 0.9)))

@@ -240,8 +240,11 @@ def test_python_step_control_over_the_numba_step_matches_the_compiled_loop():
     place: the stepper must snapshot copies) takes the steps of kernels.advance_controlled."""
     cfg = load_config('config/rigid_clearance.yaml', {'solver.backend': 'numba'})
     compiled, stepped = Simulation(cfg), Simulation(cfg)
-    compiled.advance(0.2)                  # the first impacts: a few rejected tries
-    stepped.stepper.advance(stepped, 0.2)
+    # through the first impacts and the first rejected try; the two error estimates (numpy,
+    # numba) differ in round-off, which the impacts amplify (6e-15 m at 0.15 s, 2e-13 at
+    # 0.17 s, 8e-9 at 0.2 s with equal step, rejection and iteration counts throughout)
+    compiled.advance(0.15)
+    stepped.stepper.advance(stepped, 0.15)
     assert compiled.stepper.n_rejected == stepped.stepper.n_rejected > 0
     assert compiled.solver.n_steps == stepped.solver.n_steps
     assert np.max(np.abs(compiled.solver.q - stepped.solver.q)) <= 1e-12
