@@ -331,11 +331,10 @@ class FastNewmark(NewmarkBeta):
             status = k.advance(P, self.W, float(t_target), float(sim.cfg['dt']), *args)
         else:
             ctl = np.array([st.h_next, float(st.n_rejected), st.h_smallest, st.h_prev, st.e_prev])
-            a_prev = np.ascontiguousarray(st.a_prev, float)
             status = k.advance_controlled(P, self.W, float(t_target), st.h_max, st.tol,
-                                          st.h_min, *args, ctl, a_prev)
+                                          st.h_min, *args, ctl)
             st.h_next, st.n_rejected, st.h_smallest = float(ctl[0]), int(ctl[1]), float(ctl[2])
-            st.h_prev, st.a_prev = float(ctl[3]), a_prev
+            st.h_prev = float(ctl[3])
             st.e_prev = float(ctl[4])
         wall = time.perf_counter() - t0
         self._sync_back(sim.peak_contact_force)

@@ -280,12 +280,12 @@ def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, l
 @njit(cache=True, error_model='numpy')
 def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, max_iter, reuse,
                        t, q, v, a, lam, ap, theta_ref, yaw_ref, engaged, command, latch_times,
-                       LU, piv, meta, counters, ctl, a_prev):
+                       LU, piv, meta, counters, ctl):
     """stepping.ErrorControlledStepper.advance + Simulation._step in one loop: local-error
     control on the clearance joints' eccentricities (see stepping.py).
     ctl = [next step, rejected steps, smallest step, previous step (0: none), previous
-    error estimate], a_prev: the
-    previous step's initial acceleration; returns as :func:`advance`."""
+    error estimate]; a_(n-1) of the error estimate is ap[0] (the predictor history) as it
+    was before the try; returns as :func:`advance`."""
     h_min = min(h_min, h_max)
     eps = 1e-6 * h_max
     while t_target - t[0] > eps:
@@ -310,7 +310,7 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
                                  ap, theta_ref, yaw_ref, engaged, command, LU, piv, meta,
                                  counters):
                     break
-                err = contact_error(P, a_prev, ctl[3], W.s_a, a, hh)
+                err = contact_error(P, W.s_ap[0], ctl[3], W.s_a, a, hh)
                 ratio = SAFETY * (err_tol / err) ** (1.0 / 3.0) if err > 0.0 else GROW
                 if err <= err_tol or hh <= h_min * (1.0 + 1e-9):
                     e_n = max(err, ERR_FLOOR * err_tol)          # ErrorControlledStepper.pi_factor
@@ -318,7 +318,6 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
                     ctl[4] = e_n
                     propose = min(h_max, max(h_min, hh * min(GROW, max(SHRINK, pi))))
                     ctl[2] = min(ctl[2], hh)
-                    a_prev[:] = W.s_a
                     ctl[3] = hh
                     break
                 t[0] = t0

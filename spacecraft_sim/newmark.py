@@ -21,8 +21,9 @@ a_n + a_(n+1), and every impact kicks it. After minutes of clearance-joint chatt
 amplitude was 6e3 m/s^2 against a consistent acceleration of 4e-5 m/s^2 (rigid_clearance,
 200 s, PD): the predictor a_n then missed by 2e-4 m (the whole clearance), full Newton
 needed 13-23 iterations per step instead of 2-3, and the run slowed down as it went
-(real-time factor 13 at 40 s, 1.2 at 340 s, offline). The predictor above continues the mode exactly and
-extrapolates the smooth part linearly; at the first steps the missing history is a_0.
+(real-time factor 13 at 40 s, 1.2 at 340 s, offline). The predictor above continues the
+mode exactly and extrapolates the smooth part linearly; at the first steps the missing
+history is a_0. (stepping.py's error estimate reads a_(n-1) from the same history.)
 
 Like scipy's ``integrate._ivp`` solvers, a step reports success and a message, leaves the state
 untouched on failure, and counters are kept for free.

@@ -61,14 +61,14 @@ class ErrorControlledStepper:
             S[:, c.idx] = c.S_rel
             rows.append(S)
         self.S = np.vstack(rows) if rows else np.zeros((0, model.n))
-        self.a_prev = np.zeros(model.n)     # a_(n-1) of the last accepted step
-        self.h_prev = 0.0                   # its step (0: no history yet)
+        self.h_prev = 0.0                   # the last accepted step (0: no history yet)
         self.e_prev = self.tol              # its error estimate (the PI controller's memory)
 
-    def error(self, a0: np.ndarray, a1: np.ndarray, h: float) -> float:
-        """Local error estimate of the step a0 = a_n -> a1 = a_(n+1) of size h (see above)."""
+    def error(self, a_prev: np.ndarray, a0: np.ndarray, a1: np.ndarray, h: float) -> float:
+        """Local error estimate of the step a0 = a_n -> a1 = a_(n+1) of size h (see above);
+        a_prev = a_(n-1), the solver's predictor history (used once h_prev > 0)."""
         if self.h_prev > 0.0:
-            da, scale = a1 - self.a_prev, h ** 3 / (6.0 * (h + self.h_prev))
+            da, scale = a1 - a_prev, h ** 3 / (6.0 * (h + self.h_prev))
         else:
             da, scale = a1 - a0, h * h / 12.0
         e = (self.S @ da).reshape(-1, 2) * scale
@@ -91,12 +91,12 @@ class ErrorControlledStepper:
             result = solver.step(h)
             if not result.success:
                 return result
-            err = self.error(snap[3], solver.a, h)
+            err = self.error(snap[5][0], snap[3], solver.a, h)
             ratio = SAFETY * (self.tol / err) ** (1.0 / 3.0) if err > 0.0 else GROW
             if err <= self.tol or h <= self.h_min * (1.0 + 1e-9):
                 self._propose = min(self.h_max, max(self.h_min, h * self.pi_factor(err)))
                 self.h_smallest = min(self.h_smallest, h)
-                self.a_prev, self.h_prev = snap[3], h
+                self.h_prev = h
                 result.h = h
                 return result
             solver.t, solver.q, solver.v, solver.a, solver.lam, solver.a_pred = snap
