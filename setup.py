@@ -2,14 +2,14 @@
 import glob
 import os
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 PACKAGE = 'spacecraft_sim'
 
 # name -> module:function; one table serves console scripts and the ros2-run launchers.
 EXECUTABLES = {
-    'simulator': 'spacecraft_sim.simulator_node:main',
-    'recorder': 'spacecraft_sim.recorder_node:main',
+    'simulator': 'spacecraft_sim.ros.simulator_node:main',
+    'recorder': 'spacecraft_sim.ros.recorder_node:main',
     'pd_controller': 'controller.pd_controller:main',
     'spacecraft_sim': 'spacecraft_sim.cli:main',
 }
@@ -17,7 +17,7 @@ EXECUTABLES = {
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=[PACKAGE, 'controller'],
+    packages=find_packages(include=[PACKAGE, PACKAGE + '.*']) + ['controller'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

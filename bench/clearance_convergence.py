@@ -47,7 +47,7 @@ def run(args: tuple) -> dict:
     from spacecraft_sim.simulation import Simulation
     cfg = load_config(os.path.join(ROOT, 'config', scenario + '.yaml'),
                       {'dt': dt, 'solver.error_tolerance': tol})
-    from spacecraft_sim.fast_model import warm_up
+    from spacecraft_sim.solver.fast import warm_up
     warm_up()                          # compile / load the kernels before the clock starts
     sim = Simulation(cfg)
     q = sim.solver.q

@@ -21,9 +21,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from spacecraft_sim import modal  # noqa: E402
+from spacecraft_sim.model import modal  # noqa: E402
 from spacecraft_sim.config import load_config  # noqa: E402
-from spacecraft_sim.model import SpacecraftModel  # noqa: E402
+from spacecraft_sim.model.spacecraft import SpacecraftModel  # noqa: E402
 from spacecraft_sim.simulation import Simulation  # noqa: E402
 
 SAMPLE = 0.01

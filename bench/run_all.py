@@ -42,11 +42,11 @@ def run_one(spec: dict) -> dict:
     cfg = load_config(os.path.join(ROOT, 'config', spec['scenario'] + '.yaml'), over)
     warm = 0.0
     if cfg['solver.backend'] == 'numba':
-        from spacecraft_sim.fast_model import warm_up
+        from spacecraft_sim.solver.fast import warm_up
         warm = warm_up()
     sim = Simulation(cfg)
     if spec.get('dense'):
-        from spacecraft_sim.fast_model import FastNewmark
+        from spacecraft_sim.solver.fast import FastNewmark
         sim.solver = FastNewmark(sim.model, reuse=cfg['solver.jacobian_reuse'], ordering='dense',
                                  tol=cfg['solver.tolerance'], max_iter=cfg['solver.max_iterations'])
     solver = type(sim.solver).__name__

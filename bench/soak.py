@@ -77,9 +77,9 @@ def main(argv=None) -> int:
     for s in args.set:
         sim_args += ['-p', s]
     specs = {
-        'simulator': ['spacecraft_sim.simulator_node', *sim_args],
+        'simulator': ['spacecraft_sim.ros.simulator_node', *sim_args],
         'controller': ['controller.pd_controller', '-p', 'rate:=100.0'],
-        'recorder': ['spacecraft_sim.recorder_node', '-p', f'output:={out / "bag"}'],
+        'recorder': ['spacecraft_sim.ros.recorder_node', '-p', f'output:={out / "bag"}'],
     }
     procs = {}
     for name, (module, *ros) in specs.items():

@@ -1,6 +1,6 @@
 """`python -m spacecraft_sim ...`: the offline command (see cli.py)."""
 import sys
 
-from .cli import main
+from spacecraft_sim.cli import main
 
 sys.exit(main())

@@ -15,9 +15,9 @@ import csv
 import math
 import sys
 
-from .config import ConfigError, load_config, parse_override
-from .progress import Progress
-from .simulation import CSV_COLUMNS, SolverError, run
+from spacecraft_sim.config.loader import ConfigError, load_config, parse_override
+from spacecraft_sim.progress import Progress
+from spacecraft_sim.simulation import CSV_COLUMNS, SolverError, run
 
 
 def _fmt_latch(times) -> str:
@@ -61,12 +61,12 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_recover(args) -> int:
-    from .bag import recover_main
+    from spacecraft_sim.bag import recover_main
     return recover_main(args.rest)
 
 
 def cmd_params(args) -> int:
-    from .param_table import markdown
+    from spacecraft_sim.config.param_table import markdown
     print(markdown())
     return 0
 
@@ -88,11 +88,12 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser('recover', help='rebuild a readable bag after a crash')
     r.add_argument('rest', nargs=argparse.REMAINDER)
     r.set_defaults(func=cmd_recover)
-    from .main_job import add_parser as add_main
+    from spacecraft_sim.ros.main_job import add_parser as add_main
     add_main(sub)
     t = sub.add_parser('params', help='print the parameter table (markdown)')
     t.set_defaults(func=cmd_params)
-    from . import bag_plot, studies
+    from spacecraft_sim.studies import bag_plot
+    from spacecraft_sim.studies import runner as studies
     st = sub.add_parser('study', help="run the paper's comparison studies; figures and results.md")
     studies.add_arguments(st)
     st.set_defaults(func=studies.cmd_study)

@@ -13,11 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Config
-from .model import SpacecraftModel
-from .fast_model import make_solver
-from .newmark import NewmarkBeta  # noqa: F401  (re-exported)
-from .stepping import make_stepper
+from spacecraft_sim.config.loader import Config
+from spacecraft_sim.errors import SolverError  # noqa: F401  (re-exported)
+from spacecraft_sim.model.spacecraft import SpacecraftModel
+from spacecraft_sim.solver.fast import make_solver
+from spacecraft_sim.solver.newmark import NewmarkBeta  # noqa: F401  (re-exported)
+from spacecraft_sim.solver.step_control import make_stepper
 
 MAX_HALVINGS = 6
 
@@ -45,12 +46,6 @@ def velocity_violation(chain, q: np.ndarray, v: np.ndarray) -> float:
     return float(np.max(np.abs(w)))
 
 
-class SolverError(RuntimeError):
-    """The solver cannot continue (no convergence after step reduction, NaN, bound exceeded)."""
-
-    def __init__(self, message: str, t: float):
-        super().__init__(message)
-        self.t = t
 
 
 @dataclass

@@ -1,10 +1,14 @@
-"""Shared test setup: the repository root on sys.path (tests run from the source tree)."""
+"""Shared test setup: the repository root and the shared test modules on sys.path (tests run
+from the source tree)."""
 import os
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if ROOT not in sys.path:
-    sys.path.insert(0, ROOT)
+TEST = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(TEST)
+# the package from the source tree, and the shared test modules (references, ROS helpers)
+for p in (os.path.join(TEST, 'ros'), os.path.join(TEST, 'reference'), ROOT):
+    if p not in sys.path:
+        sys.path.insert(0, p)
 os.chdir(ROOT)          # scenario paths (config/*.yaml) are relative to the repository root
 
 import functools  # noqa: E402

@@ -1,0 +1,1 @@
+"""The jit shim and the numba cache location."""

@@ -1,0 +1,96 @@
+"""Declare the schema (``schema.py``) as ROS 2 parameters and read them into a Config.
+
+Every schema key becomes a parameter with a ParameterDescriptor: the description carries the
+unit and the allowed range, numbers get a FloatingPointRange / IntegerRange from the schema's
+low/high (rclpy ranges are closed; open bounds such as dt > 0 are enforced by
+:func:`config.check_value`), and every key that is not ``runtime`` is read-only.
+
+Typing choice: parameters are declared with ``dynamic_typing=True`` and their values are
+checked by the schema (:func:`config.check_value`) instead of by rclpy. So ``-p dt:=1``
+(an integer for a double key) is accepted and converted, and a wrong type (``-p pause:=1``,
+``-p hub.mass:=heavy``) gives the schema's message naming the key, value and allowed range
+rather than an InvalidParameterTypeException.
+
+Joint keys are templates ``joint_{k}.<name>`` in the schema; ``panels.count`` is declared and
+read first, then ``joint_1.*`` .. ``joint_N.*``. Overrides that name no declared parameter
+(``-p bogus:=1``, ``-p joint_3.model:=ideal`` with two panels) are refused with the schema's
+message (closest known key suggested).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+
+from spacecraft_sim.config.loader import Config, ConfigError, check_value, validate
+from spacecraft_sim.config.schema import BY_NAME, JOINT_PREFIX, PARAMS, Param, joint_key
+
+#: parameters rclpy itself declares on every node
+ROS_OWN = ('use_sim_time', 'start_type_description_service')
+
+
+def descriptor(key: str, p: Param) -> ParameterDescriptor:
+    unit = '' if p.unit in ('', '-') else f' [{p.unit}]'
+    d = ParameterDescriptor(
+        name=key, dynamic_typing=True, read_only=not p.runtime,
+        description=f'{p.description}{unit}; allowed {p.range_text()}'
+                    f'{"" if p.runtime else "; read-only after start"}')
+    if p.choices:
+        d.additional_constraints = 'one of: ' + ', '.join(p.choices)
+    if p.type is float and p.low is not None and p.high is not None:
+        d.floating_point_range = [FloatingPointRange(
+            from_value=float(p.low), to_value=float(p.high), step=0.0)]
+    elif p.type is int and p.low is not None and p.high is not None:
+        d.integer_range = [IntegerRange(from_value=int(p.low), to_value=int(p.high), step=0)]
+    return d
+
+
+def concrete_keys(n_panels: int) -> list[tuple[str, Param]]:
+    """(key, schema entry) for every parameter of a chain of n panels, panels.count first."""
+    keys = [('panels.count', BY_NAME['panels.count'])]
+    for p in PARAMS:
+        if p.name == 'panels.count':
+            continue
+        if p.name.startswith(JOINT_PREFIX):
+            tail = p.name[len(JOINT_PREFIX):]
+            keys += [(joint_key(k, tail), p) for k in range(1, n_panels + 1)]
+        else:
+            keys.append((p.name, p))
+    return keys
+
+
+def declare_schema(node) -> Config:
+    """Declare every schema key on ``node`` and return the validated Config.
+
+    Raises ConfigError (message naming parameter, value and allowed range) for a bad value,
+    a wrong type or an override naming no parameter."""
+    overrides = dict(getattr(node, '_parameter_overrides', {}))   # command line + params file
+
+    def override(key: str, p: Param) -> Any:
+        if key not in overrides:
+            return p.default
+        return check_value(key, overrides[key].value, p)          # schema message on error
+
+    count = override('panels.count', BY_NAME['panels.count'])
+    values: dict[str, Any] = {}
+    for key, p in concrete_keys(count):
+        value = override(key, p)
+        node.declare_parameter(key, value, descriptor(key, p))
+        values[key] = value
+    unknown = {k: o.value for k, o in overrides.items()
+               if k not in values and k not in ROS_OWN and not node.has_parameter(k)}
+    # validate() names unknown keys (with a suggestion) and joints beyond panels.count
+    return validate({**values, **unknown})
+
+
+def runtime_check(key: str, value: Any) -> tuple[bool, str, Any]:
+    """(ok, reason, converted value) for a runtime parameter change."""
+    p = BY_NAME.get(key)
+    if p is None:
+        return True, '', value
+    if not p.runtime:
+        return False, f'parameter {key!r} is read-only while the node runs', value
+    try:
+        return True, '', check_value(key, value, p)
+    except ConfigError as err:
+        return False, str(err), value

@@ -1,0 +1,2 @@
+"""Time integration: the Newmark-beta integrator, its step control and the compiled
+step loop."""

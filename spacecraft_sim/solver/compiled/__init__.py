@@ -1,0 +1,1 @@
+"""The compiled (numba) kernels: assembly, contact, banded LU and the step loop."""

@@ -1,0 +1,134 @@
+"""docs/results/results.md: key numbers per study and the paper's conclusions, checked.
+
+One table per study of the numbers ``report_metrics`` measures from the saved histories
+(``studies``), the run conditions, the comparison with what the paper reports, and the
+verdicts of ``report_verdicts``. A run stopped early by its wall budget (``truncated``) or by
+a solver error is reported with the span it reached.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from spacecraft_sim.studies.metrics import (NAN, ccl_freq, f, peak_abs, rel_end, span, usable, win_amp,
+                             win_mean)
+from spacecraft_sim.studies.verdicts import CONCLUSIONS, VERDICTS
+from spacecraft_sim.studies.runner import STUDIES
+
+__all__ = ['CONCLUSIONS', 'VERDICTS', 'paper_numbers', 'run_conditions', 'study_table',
+           'write_report']
+
+
+def _latch(h):
+    return ', '.join('never' if math.isnan(v) else f'{v:.3f}' for v in np.asarray(h['latch_times']))
+
+
+def _status(h):
+    if h is None:
+        return 'missing'
+    if h.get('error'):
+        return 'ERROR: ' + h['error'].splitlines()[0]
+    return f"truncated (wall budget) at {span(h):.2f} s" if h.get('truncated') else 'complete'
+
+
+def study_table(study, hs) -> list:
+    lines = ['| run | status | span (s) | wall (s) | latch t1, t2 (s) | final yaw (rad) | peak abs yaw (rad) '
+             '| 20-24 s mean yaw (rad) | 20-24 s yaw amplitude (rad) | peak contact force j1, j2 (N) '
+             '| rel. yaw increment (rad) at t | dominant CCL freq. (Hz): whole / post-latch |',
+             '|' + '---|' * 12]
+    ref = hs.get(study.reference.key) if study.reference else None
+    for label, r in study.runs + ([('reference: ' + study.reference.key, study.reference)]
+                                  if study.reference else []):
+        h = hs.get(r.key)
+        if not usable(h):
+            lines.append(f'| {label} (`{r.key}`) | {_status(h)} |' + ' n/a |' * 10)
+            continue
+        pk = np.asarray(h['peak_contact'])
+        pk_s = ', '.join(f'{v:.3g}' if v > 0 else '-' for v in pk)
+        tr, dr = rel_end(h, ref) if ref is not None and r.key != study.reference.key else (NAN, NAN)
+        rel_s = f'{dr:.3e} at {tr:.2f} s' if not math.isnan(dr) else 'n/a'
+        lines.append(
+            f"| {label} (`{r.key}`) | {_status(h)} | {span(h):.2f} | {h['wall']:.0f} | {_latch(h)} "
+            f"| {h['yaw'][-1]:.5f} | {peak_abs(h):.5f} | {f(win_mean(h), '{:.5f}')} "
+            f"| {f(win_amp(h), '{:.2e}')} | {pk_s} | {rel_s} "
+            f"| {f(ccl_freq(h), '{:.3f}')} / {f(ccl_freq(h, True), '{:.3f}')} |")
+    return lines
+
+
+def run_conditions(hs) -> list:
+    short = [(k, h) for k, h in sorted(hs.items()) if h.get('truncated') or h.get('error')]
+    L = ['## Run conditions', '',
+         f'{len(hs)} runs; {len(hs) - len(short)} reached their full span.']
+    if short:
+        L += ['Runs that stopped early (a wall-clock budget per run, `--budget`, or an error). '
+              'Clearance joints are not in the numba fast path yet, so those runs take the numpy '
+              'path with error-controlled steps through the impacts; on the shared two-core '
+              'machine of these runs that was about 0.007-0.02 s simulated per wall second for rigid '
+              'and 0.0025-0.007 s for flexible panels, i.e. 20 min to hours per 24 s run. Their numbers are '
+              'what the reached span shows; conclusions that need the post-latch window of such '
+              'a run are marked "not evaluated". `make studies` (no budget) runs the full span.', '']
+        L += [f"- `{k}`: {_status(h)}, {h['wall']:.0f} s wall, {int(h['steps'])} steps" for k, h in short]
+    L.append('')
+    return L
+
+
+def paper_numbers(hs) -> list:
+    """The spec's "What the paper reports", against the rigid ideal-joint run."""
+    h = hs.get('rigid_ideal')
+    if not usable(h):
+        return []
+    lt = np.asarray(h['latch_times'])
+    return ['## Against what the paper reports (rigid panels, ideal joints, no control)', '',
+            '| quantity | paper (read off its figures) | ours |', '|---|---|---|',
+            f'| latch times | about 11-12 s (Figs. 8, 22) | {lt[0]:.3f} s, {lt[1]:.3f} s |',
+            f'| hub x at 24 s | 0.500 -> about 0.489 m (Fig. 10) | {h["x"][0]:.3f} -> {h["x"][-1]:.4f} m |',
+            f'| hub y | within a few mm | {np.min(h["y"]) * 1e3:.2f} to {np.max(h["y"]) * 1e3:.2f} mm |',
+            f'| yaw at 24 s | about 0.5 rad | {h["yaw"][-1]:.4f} rad (angular momentum balance of a '
+            '250 kg m^2 hub and two 6 kg panels allows about this, an order of magnitude below the '
+            'paper; the spec says not to chase it) |', '']
+
+
+def write_report(names, hs: dict, out: Path, figs: dict, wall: float = 0.0, notes: str = '') -> Path:
+    out = Path(out)
+    L = ['# Results: the paper\'s studies reproduced', '',
+         'Generated by `python -m spacecraft_sim study all --out docs/results` '
+         '(spacecraft_sim/studies.py, figures.py, results_report.py). '
+         'Model and parameters: shared/model-spec.md; nothing was tuned to agree with the paper. '
+         f'Wall time of the invocation that wrote this file: {wall:.0f} s (per-run wall times below).', '']
+    if notes:
+        L += [notes, '']
+    L += run_conditions(hs)
+    L += ['Attitude after latch is compared by the 20-24 s mean and oscillation amplitude '
+          '(half peak-to-peak): undamped flexible panels keep ringing and the latches chatter. '
+          '"rel. yaw increment" is the yaw of a run minus that of the ideal-joint reference, '
+          'at the end of the common span. Peak contact force is the largest normal force of '
+          'any step (not only the 0.01 s samples); the figures show sampled values. '
+          'With clearance joints, the peak forces and the yaw increments of a few 1e-5 rad '
+          'depend on the sequence of individual impacts, which changes with the solver '
+          'settings (docs/results/clearance_convergence.md, '
+          'flexible_latch_peak_sensitivity.md): a verdict resting on their order (C3, C4) '
+          'can change when the step control does; latch times and the 20-24 s means do '
+          'not move at that scale.', '']
+    for n in names:
+        st = STUDIES[n]
+        L += [f'## {st.title} ({st.figures}) - `{n}`', '']
+        if st.notes:
+            L += [st.notes, '']
+        L += study_table(st, hs) + ['']
+        for p in figs.get(n, []):
+            L.append(f'![{Path(p).stem}]({Path(p).name})')
+        L.append('')
+    L += paper_numbers(hs)
+    L += ["## The paper's conclusions (Secs. 7-8), checked", '']
+    for (cid, text), fn in zip(CONCLUSIONS, VERDICTS):
+        try:
+            v, why = fn(hs)
+        except Exception as exc:            # missing runs of a partial study: say so
+            v, why = 'not evaluated', f'needed runs missing ({exc!r})'
+        L += [f'- **{cid}. {text}** Verdict: **{v}**. {why}']
+    L.append('')
+    path = out / 'results.md'
+    path.write_text('\n'.join(L) + '\n')
+    return path
