@@ -1,14 +1,10 @@
-"""Sanity checks of the independent minimal-coordinate oracle (test/oracle_minimal.py)."""
+"""Sanity checks of the independent minimal-coordinate oracle (test/reference/oracle_minimal.py)."""
 
 import math
-import os
-import sys
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import oracle_minimal as om  # noqa: E402
+import oracle_minimal as om
 
 
 @pytest.fixture(scope='module')
@@ -69,8 +65,16 @@ def test_expected_behaviour(free_run, pd_run):
     assert pd_run['latch_times'][0] > t1 and pd_run['latch_times'][1] > t2
 
 
-def test_linear_momentum_zero(free_run, pd_run):
-    for r in (free_run, pd_run):   # the PD torque is a pure couple
+@pytest.fixture(scope='module')
+def pd_steps():
+    """The PD run at the integrator's own steps: the invariants are properties of the steps;
+    DOP853's dense output between the long steps over the stiff latch stop interpolates
+    only to ~3e-6 kg m/s (measured at 10.606-10.609 s, right after latch 2 engages)."""
+    return om.simulate(t_end=14.0, control=True)
+
+
+def test_linear_momentum_zero(free_run, pd_steps):
+    for r in (free_run, pd_steps):   # the PD torque is a pure couple
         P, _H, com = om.momentum_history(r)
         assert np.max(np.abs(P)) < 1e-9          # panel momenta are O(1) kg m/s
         assert np.max(np.abs(com - com[0])) < 1e-9
