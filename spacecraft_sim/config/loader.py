@@ -8,10 +8,12 @@ A scenario file is a ROS 2 parameter file::
           model: flexible
 
 Nested keys flatten to dotted names. Every value is checked for type, finiteness and range,
-unknown keys are refused (with the closest known key suggested), and cross-key rules are
-applied (v_0 < v_1, dt not above the output period, joint keys only for existing joints).
-Each problem raises :class:`ConfigError` whose message names the key, the value and the
-allowed range.
+unknown keys are refused (with the closest known key suggested; a renamed key with its new
+name), and the rules between keys are applied here and nowhere else
+(:func:`_check_relations`: v_0 < v_1 of each clearance joint's friction ramp, Eq. 43; dt not
+above the output period; joint keys only for existing joints). Each problem raises
+:class:`ConfigError` whose message names the key, the value and the allowed range.
+A scenario is named by a path or by its name (:func:`paths.scenario_path`).
 """
 from __future__ import annotations
 
@@ -24,7 +26,10 @@ from typing import Any
 
 import yaml
 
-from spacecraft_sim.config.schema import BY_NAME, JOINT_PREFIX, PARAMS, Param, joint_key, template_of
+from spacecraft_sim.config.paths import scenario_path
+from spacecraft_sim.config.schema import (BY_NAME, JOINT_GROUP, JOINT_PREFIX, PARAMS, RENAMED,
+                                          Param, joint_key, param_of, split_joint_key)
+from spacecraft_sim.errors import ConfigError
 
 NODE_NAMES = ('simulator', '/simulator', '/**')
 
@@ -43,9 +48,6 @@ def _yaml(text: str):
     return yaml.load(text, Loader=_Loader)
 
 
-from spacecraft_sim.errors import ConfigError  # noqa: E402  (re-exported)
-
-
 class Config(dict):
     """A validated, complete configuration: flat dotted keys -> values (joint keys expanded)."""
 
@@ -57,8 +59,16 @@ class Config(dict):
         return self[joint_key(k, name)]
 
     def replace(self, **changes: Any) -> 'Config':
-        """A new validated Config with some keys changed (dotted keys via ``**{'a.b': v}``)."""
-        return validate({**self, **changes})
+        """A new validated Config with some keys changed (dotted keys via ``**{'a.b': v}``);
+        a group key ``joint_k.<name>`` changes joints 2 .. n unless a change names the joint."""
+        values = dict(self)
+        for key, value in changes.items():
+            joint = split_joint_key(key)
+            if joint is not None and joint[0] is None:
+                for k in range(2, self.n_panels + 1):
+                    values.pop(joint_key(k, joint[1]), None)
+            values[key] = value
+        return validate(values)
 
 
 def flatten(tree: Mapping, prefix: str = '') -> dict[str, Any]:
@@ -114,16 +124,21 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None,
                 ) -> Config:
-    """Defaults, then the file's parameters, then ``overrides``; validated as a whole."""
-    values: dict[str, Any] = read_parameter_file(path) if path is not None else {}
+    """Defaults, then the scenario's parameters, then ``overrides``; validated as a whole.
+
+    ``path`` is a parameter file or a scenario name, found by :func:`paths.scenario_path`."""
+    values: dict[str, Any] = read_parameter_file(scenario_path(path)) if path is not None else {}
     values.update(overrides or {})
     return validate(values)
 
 
+def _allowed(param: Param) -> str:
+    unit = f' {param.unit}' if param.unit not in ('-', '') else ''
+    return f'allowed {param.range_text()}{unit} ({param.description})'
+
+
 def _fail(key: str, value: Any, param: Param, why: str) -> ConfigError:
-    return ConfigError(f'parameter {key!r} = {value!r} {why}: allowed {param.range_text()}'
-                       f'{" " + param.unit if param.unit not in ("-", "") else ""} '
-                       f'({param.description}).')
+    return ConfigError(f'parameter {key!r} = {value!r} {why}: {_allowed(param)}.')
 
 
 def check_value(key: str, value: Any, param: Param) -> Any:
@@ -157,46 +172,77 @@ def check_value(key: str, value: Any, param: Param) -> Any:
 
 
 def _unknown(key: str, value: Any) -> ConfigError:
+    if key in RENAMED:
+        new = RENAMED[key]
+        scope = ' (joints 2 .. panels.count)' if new.startswith(JOINT_GROUP) else ''
+        return ConfigError(f'parameter {key!r} = {value!r} was renamed to {new!r}{scope}: '
+                           f'{_allowed(param_of(new))}.')
     known = [p.name for p in PARAMS]
-    close = difflib.get_close_matches(key, known + [p.replace('{k}', '1') for p in known], n=1)
+    names = [n.replace('{k}', i) for n in known for i in ('1', 'k')]
+    close = difflib.get_close_matches(key, known + names, n=1)
     hint = f' Did you mean {close[0]!r}?' if close else ''
     return ConfigError(f'parameter {key!r} = {value!r} is not a known parameter.{hint} '
                        f'Known parameters are listed in the README (Parameters).')
 
 
-def validate(values: Mapping[str, Any]) -> Config:
-    """A complete Config from partial values, or ConfigError for the first problem found."""
-    raw = dict(values)
-    count_param = BY_NAME['panels.count']
-    n = check_value('panels.count', raw.get('panels.count', count_param.default), count_param)
-    out = Config()
+def defaults(n_panels: int) -> dict[str, Any]:
+    """The schema's defaults for a chain of n panels (joint keys expanded, joint 1's own)."""
+    out: dict[str, Any] = {}
     for p in PARAMS:
         if p.name.startswith(JOINT_PREFIX):
-            for k in range(1, n + 1):
-                out[joint_key(k, p.name[len(JOINT_PREFIX):])] = p.default
+            tail = p.name[len(JOINT_PREFIX):]
+            for k in range(1, n_panels + 1):
+                out[joint_key(k, tail)] = p.for_joint(joint_key(k, tail), k).default
         else:
             out[p.name] = p.default
-    for key, value in raw.items():
-        param = template_of(key)
-        if param is None:
-            raise _unknown(key, value)
-        if param.name.startswith(JOINT_PREFIX):
-            k = int(key.split('.')[0][6:])
-            if not 1 <= k <= n:
-                raise ConfigError(f'parameter {key!r} = {value!r} names joint {k}, but the chain '
-                                  f'has panels.count = {n} joints: allowed joint_1 .. joint_{n}.')
-        out[key] = check_value(key, value, param)
-    _check_relations(out)
     return out
 
 
-def _check_relations(cfg: Config) -> None:
-    """Rules between keys."""
+def validate(values: Mapping[str, Any]) -> Config:
+    """A complete Config from partial values, or ConfigError for the first problem found.
+
+    Order: defaults, then group keys ``joint_k.<name>`` (joints 2 .. n), then every other key;
+    so ``joint_<i>.<name>`` wins over the group key whatever the order of ``values``."""
+    raw = dict(values)
+    count_param = BY_NAME['panels.count']
+    n = check_value('panels.count', raw.get('panels.count', count_param.default), count_param)
+    out = Config(defaults(n))
+    origin: dict[str, str] = {}             # concrete joint key -> the group key that set it
+    for key, value in raw.items():
+        param = param_of(key)
+        if param is None:
+            raise _unknown(key, value)
+        value = check_value(key, value, param)
+        joint = split_joint_key(key)
+        if joint is None:
+            out[key] = value
+        elif joint[0] is None:              # group key: joints 2 .. n not named themselves
+            for k in range(2, n + 1):
+                if joint_key(k, joint[1]) not in raw:
+                    out[joint_key(k, joint[1])] = value
+                    origin[joint_key(k, joint[1])] = key
+        elif 1 <= joint[0] <= n:
+            out[key] = value
+        else:
+            raise ConfigError(f'parameter {key!r} = {value!r} names joint {joint[0]}, but the '
+                              f'chain has panels.count = {n} joints: allowed joint_1 .. '
+                              f'joint_{n}.')
+    _check_relations(out, origin)
+    return out
+
+
+def _named(key: str, origin: Mapping[str, str]) -> str:
+    return f'{key!r}' + (f' (set by {origin[key]!r})' if key in origin else '')
+
+
+def _check_relations(cfg: Config, origin: Mapping[str, str]) -> None:
+    """The rules between keys; the one place each is checked."""
     if cfg['dt'] > cfg['output_period']:
-        raise ConfigError(f"parameter 'dt' = {cfg['dt']!r} is larger than output_period = "
+        raise ConfigError(f"parameter 'dt' = {cfg['dt']!r} is larger than 'output_period' = "
                           f"{cfg['output_period']!r}: allowed (0, output_period] s.")
     for k in range(1, cfg.n_panels + 1):
-        v0, v1 = cfg.joint(k, 'v0'), cfg.joint(k, 'v1')
-        if v0 >= v1:
-            raise ConfigError(f'parameter {joint_key(k, "v0")!r} = {v0!r} must be below '
-                              f'{joint_key(k, "v1")} = {v1!r}: allowed [0, v1) m/s.')
+        v0, v1 = joint_key(k, 'v0'), joint_key(k, 'v1')
+        if cfg[v0] >= cfg[v1]:
+            raise ConfigError(f'parameter {_named(v0, origin)} = {cfg[v0]!r} must be below '
+                              f'{_named(v1, origin)} = {cfg[v1]!r}: allowed [0, v1) m/s '
+                              f'(friction ramp of Eq. 43).')

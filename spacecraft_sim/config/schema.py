@@ -5,15 +5,23 @@ this table, so a key means the same thing everywhere. Keys are flat and dotted, 
 ROS 2 names the parameters of a nested ``ros__parameters`` YAML block
 (``panels: {model: flexible}`` is the parameter ``panels.model``).
 
-Per-joint keys are written ``joint_<k>.<name>`` for k = 1 .. panels.count; the schema holds
-them once, as templates ``joint_{k}.<name>``. Defaults are the reference scenario of
+Per-joint keys are written ``joint_<i>.<name>`` for joint i = 1 .. panels.count (joint 1
+couples the hub to panel 1, joint i >= 2 panel i-1 to panel i); the schema holds them once,
+as templates ``joint_{k}.<name>``. Where the spec gives joint 1 its own value (spring,
+preload angle, latch angle) the template carries it as ``first_default`` (and a joint-1
+range as ``first_high``). The group key ``joint_k.<name>`` sets every joint i >= 2 at once;
+an explicit ``joint_<i>.<name>`` wins over it. Defaults are the reference scenario of
 ``shared/model-spec.md``.
+
+Every relation between keys is checked once, by the loader (``loader._check_relations``).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
+
+from spacecraft_sim.config.materials import MATERIALS as MATERIAL_TABLE
 
 
 @dataclass(frozen=True)
@@ -31,7 +39,10 @@ class Param:
     high_open: bool = False
     choices: tuple[str, ...] | None = None
     runtime: bool = False           # may change while the node runs
-    node_only: bool = False         # meaningful to the ROS node only
+    node_only: bool = False         # meaningful to a ROS node only (not to offline runs)
+    nodes: tuple[str, ...] = ('simulator',)   # the ROS nodes that declare the key
+    first_default: Any = None       # joint templates: joint 1's default, where it differs
+    first_high: float | None = None  # joint templates: joint 1's upper bound, where it differs
 
     def range_text(self) -> str:
         """Human-readable allowed range, as quoted in error messages and the README."""
@@ -47,6 +58,15 @@ class Param:
         right = ')' if self.high_open or self.high is None else ']'
         return f'{left}{lo}, {hi}{right}'
 
+    def for_joint(self, key: str, i: int) -> 'Param':
+        """This joint template as the entry of the concrete key of joint i (1-based)."""
+        if i == 1 and (self.first_default is not None or self.first_high is not None):
+            return replace(self, name=key, first_default=None, first_high=None,
+                           default=self.default if self.first_default is None
+                           else self.first_default,
+                           high=self.high if self.first_high is None else self.first_high)
+        return replace(self, name=key, first_default=None, first_high=None)
+
 
 PI = math.pi
 
@@ -55,7 +75,8 @@ def _p(name, type_, default, unit, description, low=None, high=None, **kw) -> Pa
     return Param(name, type_, default, unit, description, low, high, **kw)
 
 
-MATERIALS = ('steel', 'brass', 'aluminium')
+MATERIALS = tuple(MATERIAL_TABLE)
+PD = ('simulator', 'pd_controller')
 
 PARAMS: tuple[Param, ...] = (
     # --- integration -------------------------------------------------------------------
@@ -115,17 +136,9 @@ PARAMS: tuple[Param, ...] = (
        low_open=True),
     _p('panels.damping', float, 0.0, 's', 'stiffness-proportional structural damping of flexible panels',
        0.0, 1.0),
-    # --- torsion springs, cable loop ---------------------------------------------------
-    _p('spring.stiffness_1', float, 0.1, 'N m/rad', 'torsion spring of joint 1', 0.0, 1e6),
-    _p('spring.preload_angle_1', float, 0.75 * PI, 'rad', 'free angle of the joint-1 spring',
-       -4 * PI, 4 * PI),
-    _p('spring.stiffness', float, 0.075, 'N m/rad', 'torsion spring of joints k >= 2', 0.0, 1e6),
-    _p('spring.preload_angle', float, 1.25 * PI, 'rad', 'free angle of the joint k >= 2 springs',
-       -4 * PI, 4 * PI),
+    # --- cable loop --------------------------------------------------------------------
     _p('ccl.stiffness', float, 10.0, 'N m/rad', 'closed cable loop stiffness K_c', 0.0, 1e6),
-    # --- latches (Eqs. 5-7) ------------------------------------------------------------
-    _p('latch.angle_1', float, PI / 2, 'rad', 'latch angle of joint 1', 0.05, PI),
-    _p('latch.angle', float, PI, 'rad', 'latch angle of joints k >= 2', 0.05, 2 * PI),
+    # --- latches (Eqs. 5-7; the latch angles are per joint) ----------------------------
     _p('latch.stiffness', float, 5e5, 'N m/rad^e', 'BISTOP stiffness K_bs', 0.0, 1e12, low_open=True),
     _p('latch.exponent', float, 1.5, '-', 'BISTOP exponent e', 1.0, 3.0),
     _p('latch.damping', float, 50.0, 'N m s/rad', 'BISTOP maximum damping C_max', 0.0, 1e9),
@@ -133,6 +146,12 @@ PARAMS: tuple[Param, ...] = (
     _p('latch.gap', float, 0.001, 'rad', 'half-width of the free band of the stop about the latch angle',
        0.0, 0.1),
     # --- joints (templates; k = 1 .. panels.count) -------------------------------------
+    _p('joint_{k}.spring_stiffness', float, 0.075, 'N m/rad',
+       'torsion spring stiffness (Table 2)', 0.0, 1e6, first_default=0.1),
+    _p('joint_{k}.spring_preload_angle', float, 1.25 * PI, 'rad',
+       'free angle of the torsion spring (Table 2)', -4 * PI, 4 * PI, first_default=0.75 * PI),
+    _p('joint_{k}.latch_angle', float, PI, 'rad', 'latch angle theta_L (Eqs. 5-7)',
+       0.05, 2 * PI, first_default=PI / 2, first_high=PI),
     _p('joint_{k}.model', str, 'ideal', '-', 'revolute joint: ideal or clearance',
        choices=('ideal', 'clearance')),
     _p('joint_{k}.clearance', float, 2e-4, 'm', 'radial clearance c = R_b - R_j', 0.0, 0.01,
@@ -151,9 +170,14 @@ PARAMS: tuple[Param, ...] = (
     # --- control (Sec. 6) --------------------------------------------------------------
     _p('control.mode', str, 'none', '-', 'in-model control of offline runs: none or pd',
        choices=('none', 'pd')),
-    _p('control.kp', float, 1000.0, 'N m/rad', 'PD proportional gain K_p', 0.0, 1e9),
-    _p('control.kd', float, 200.0, 'N m s/rad', 'PD derivative gain K_d', 0.0, 1e9),
-    _p('control.yaw_ref', float, 0.0, 'rad', 'yaw reference psi_ref', -PI, PI),
+    _p('control.kp', float, 1000.0, 'N m/rad', 'PD proportional gain K_p', 0.0, 1e9, nodes=PD),
+    _p('control.kd', float, 200.0, 'N m s/rad', 'PD derivative gain K_d', 0.0, 1e9, nodes=PD),
+    _p('control.yaw_ref', float, 0.0, 'rad', 'yaw reference psi_ref', -PI, PI, nodes=PD),
+    _p('control.rate', float, 100.0, 'Hz',
+       'command rate of the PD node; 0 = one command per odometry message, for lockstep',
+       0.0, 1e4, node_only=True, nodes=('pd_controller',)),
+    _p('control.max_torque', float, 1e4, 'N m', 'torque saturation of the PD node', 0.0, 1e9,
+       node_only=True, nodes=('pd_controller',)),
     # --- ROS node ----------------------------------------------------------------------
     _p('real_time_factor', float, 1.0, '-', 'pacing: simulated s per wall s; 0 = as fast as possible',
        0.0, 1000.0, runtime=True, node_only=True),
@@ -174,7 +198,22 @@ PARAMS: tuple[Param, ...] = (
 )
 
 JOINT_PREFIX = 'joint_{k}.'
+#: the group key prefix: ``joint_k.<name>`` sets joints 2 .. panels.count at once
+JOINT_GROUP = 'joint_k.'
 BY_NAME: dict[str, Param] = {p.name: p for p in PARAMS}
+
+#: keys of earlier versions -> their names now (refused with a "renamed to" message).
+#: rename_keys: keep old keys (tools/rename_keys.py leaves this file alone)
+RENAMED: dict[str, str] = {
+    'spring.stiffness_1': 'joint_1.spring_stiffness',
+    'spring.preload_angle_1': 'joint_1.spring_preload_angle',
+    'spring.stiffness': 'joint_k.spring_stiffness',
+    'spring.preload_angle': 'joint_k.spring_preload_angle',
+    'latch.angle_1': 'joint_1.latch_angle',
+    'latch.angle': 'joint_k.latch_angle',
+    'kp': 'control.kp', 'kd': 'control.kd', 'yaw_ref': 'control.yaw_ref',
+    'rate': 'control.rate', 'max_torque': 'control.max_torque',
+}
 
 
 def joint_key(k: int, name: str) -> str:
@@ -182,11 +221,35 @@ def joint_key(k: int, name: str) -> str:
     return f'joint_{k}.{name}'
 
 
+def split_joint_key(key: str) -> tuple[int | None, str] | None:
+    """('joint_2.model' -> (2, 'model'); 'joint_k.model' -> (None, 'model')); None for a key
+    that is not a joint key."""
+    head, dot, tail = key.partition('.')
+    if not dot or not head.startswith('joint_') or (JOINT_PREFIX + tail) not in BY_NAME:
+        return None
+    index = head[len('joint_'):]
+    if index == 'k':
+        return None, tail
+    return (int(index), tail) if index.isdigit() else None
+
+
 def template_of(key: str) -> Param | None:
-    """The schema entry of a concrete key (joint keys map to their template), or None."""
+    """The schema entry of a key (joint keys map to their template ``joint_{k}.<name>``), or
+    None for an unknown key."""
     if key in BY_NAME:
         return BY_NAME[key]
-    head, dot, tail = key.partition('.')
-    if dot and head.startswith('joint_') and head[6:].isdigit():
-        return BY_NAME.get(JOINT_PREFIX + tail)
-    return None
+    joint = split_joint_key(key)
+    return None if joint is None else BY_NAME[JOINT_PREFIX + joint[1]]
+
+
+def param_of(key: str) -> Param | None:
+    """The entry that checks a key's value: for ``joint_<i>.<name>`` the template made
+    concrete for joint i (joint 1's default and range where they differ), for the group key
+    ``joint_k.<name>`` the entry of joints i >= 2; None for an unknown key."""
+    if key in BY_NAME:
+        return BY_NAME[key]
+    joint = split_joint_key(key)
+    if joint is None:
+        return None
+    i, tail = joint
+    return BY_NAME[JOINT_PREFIX + tail].for_joint(key, 2 if i is None else i)

@@ -97,13 +97,11 @@ class ClearanceJoint:
         """Joint k (1-based) of ``chain`` from the ``joint_k.*`` keys (schema.py)."""
         c = cfg.joint(k, 'clearance')
         R_j = cfg.joint(k, 'journal_radius')
-        v0, v1 = cfg.joint(k, 'v0'), cfg.joint(k, 'v1')
-        if not 0.0 <= v0 < v1:
-            raise ValueError(f'joint_{k}: need 0 <= v0 < v1')
         params = ClearanceParams.from_materials(
             cfg.joint(k, 'journal_material'), cfg.joint(k, 'bearing_material'), R_j=R_j,
             clearance=c, K=cfg.joint(k, 'contact_stiffness'),
-            C_e=cfg.joint(k, 'restitution'), c_f=cfg.joint(k, 'friction'), v_0=v0, v_1=v1)
+            C_e=cfg.joint(k, 'restitution'), c_f=cfg.joint(k, 'friction'),
+            v_0=cfg.joint(k, 'v0'), v_1=cfg.joint(k, 'v1'))
         return cls(k, chain.bodies[k - 1].tip, chain.bodies[k].root, params)
 
     # --- kinematics --------------------------------------------------------------------

@@ -45,12 +45,7 @@ from typing import NamedTuple, Union
 
 import numpy as np
 
-#: Young's modulus [Pa] and Poisson's ratio of the joint materials (model-spec, Joints).
-MATERIALS = {
-    'steel': (207e9, 0.30),
-    'brass': (105e9, 0.34),
-    'aluminium': (72e9, 0.33),
-}
+from spacecraft_sim.config.materials import MATERIALS  # (E [Pa], nu) by material name
 
 OUTPUTS = ('F_x', 'F_y', 'M_j', 'M_b')
 INPUTS = ('r_b_x', 'r_b_y', 'r_j_x', 'r_j_y', 'v_b_x', 'v_b_y', 'v_j_x', 'v_j_y',
@@ -99,8 +94,6 @@ class ClearanceParams:
     def __post_init__(self):
         if not self.R_b > self.R_j > 0.0:
             raise ValueError('need R_b > R_j > 0')
-        if not 0.0 <= self.v_0 < self.v_1:
-            raise ValueError('need 0 <= v_0 < v_1')
         if self.K <= 0.0:
             object.__setattr__(self, 'K', material_stiffness('steel', 'brass', self.R_j, self.R_b))
 

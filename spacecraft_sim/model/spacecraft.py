@@ -51,10 +51,11 @@ class SpacecraftModel:
         self.M = chain.M
         self.n = chain.n
         self.n_constraints = chain.n_constraints
-        k = [cfg['spring.stiffness_1']] + [cfg['spring.stiffness']] * (n_j - 1)
-        th0 = [cfg['spring.preload_angle_1']] + [cfg['spring.preload_angle']] * (n_j - 1)
+        joints = range(1, n_j + 1)
+        k = [cfg.joint(i, 'spring_stiffness') for i in joints]
+        th0 = [cfg.joint(i, 'spring_preload_angle') for i in joints]
         self.springs = SpringsAndCable(np.array(k), np.array(th0), cfg['ccl.stiffness'])
-        self.latches = Latches([cfg['latch.angle_1']] + [cfg['latch.angle']] * (n_j - 1),
+        self.latches = Latches([cfg.joint(i, 'latch_angle') for i in joints],
                                cfg['latch.stiffness'], cfg['latch.exponent'],
                                cfg['latch.damping'], cfg['latch.depth'], cfg['latch.gap'])
         self.hub_torque = HubTorque(pd=cfg['control.mode'] == 'pd', kp=cfg['control.kp'],
