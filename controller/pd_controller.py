@@ -2,14 +2,20 @@
 
     torque.z = clip(kp (yaw_ref - yaw) - kd yaw_rate, -max_torque, +max_torque)
 
-Parameters (double; read at start): ``kp`` [N m/rad] 1000, ``kd`` [N m s/rad] 200,
-``yaw_ref`` [rad] 0, ``rate`` [Hz] 100 (0 = answer each odometry message, for lockstep),
-``max_torque`` [N m] 1e4. Publishes /spacecraft/torque_command (geometry_msgs/WrenchStamped,
-frame ``hub``) with header.stamp = the stamp of the odometry it answered, which is what the
-simulator's lockstep mode waits for. With ``rate`` > 0 the timer runs on the node clock, so
-it follows /clock under ``use_sim_time``.
+Parameters (read at start) are entries of spacecraft_sim's schema
+(``spacecraft_sim.config.schema``), declared by the simulator's own helper
+(``spacecraft_sim.ros.params.declare_schema``), so defaults, ranges and error messages are
+the simulator's: ``control.kp``, ``control.kd``, ``control.yaw_ref`` (shared with the
+in-model PD of offline runs), ``control.rate`` (0 = answer each odometry message, for
+lockstep) and ``control.max_torque``; see the README's parameter table. A bad value exits
+with status 2 and one message naming the parameter, the value and the allowed range.
 
-Run: ``python -m controller.pd_controller --ros-args -p rate:=0.0``.
+Publishes /spacecraft/torque_command (geometry_msgs/WrenchStamped, frame ``hub``) with
+header.stamp = the stamp of the odometry it answered, which is what the simulator's lockstep
+mode waits for. With ``control.rate`` > 0 the timer runs on the node clock, so it follows
+/clock under ``use_sim_time``.
+
+Run: ``python -m controller.pd_controller --ros-args -p control.rate:=0.0``.
 """
 from __future__ import annotations
 
@@ -17,13 +23,16 @@ import math
 import sys
 
 import rclpy
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+
+from spacecraft_sim.errors import ConfigError
+from spacecraft_sim.ros.params import declare_schema
+
+NODE = 'pd_controller'
 
 
 def yaw_of(qz: float, qw: float) -> float:
@@ -38,26 +47,15 @@ def pd_law(yaw: float, yaw_rate: float, kp: float = 1000.0, kd: float = 200.0,
     return max(-max_torque, min(max_torque, tau))
 
 
-PARAMETERS = {   # name: (default, unit, low, high, description)
-    'kp': (1000.0, 'N m/rad', 0.0, 1e9, 'proportional gain'),
-    'kd': (200.0, 'N m s/rad', 0.0, 1e9, 'derivative gain'),
-    'yaw_ref': (0.0, 'rad', -math.pi, math.pi, 'yaw reference'),
-    'rate': (100.0, 'Hz', 0.0, 1e4, 'command rate; 0 = one command per odometry message'),
-    'max_torque': (1e4, 'N m', 0.0, 1e9, 'torque saturation'),
-}
-
-
 class PDController(Node):
+    """The PD node; raises ConfigError for a bad parameter (before any topic is created)."""
+
     def __init__(self, **kwargs) -> None:
-        super().__init__('pd_controller', **kwargs)
-        values = {}
-        for name, (default, unit, lo, hi, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=f'{text} [{unit}]', read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)]))
-            values[name] = float(self.get_parameter(name).value)
-        self.kp, self.kd, self.yaw_ref = values['kp'], values['kd'], values['yaw_ref']
-        self.rate, self.max_torque = values['rate'], values['max_torque']
+        super().__init__(NODE, **kwargs)
+        cfg = declare_schema(self, NODE)
+        self.kp, self.kd = cfg['control.kp'], cfg['control.kd']
+        self.yaw_ref = cfg['control.yaw_ref']
+        self.rate, self.max_torque = cfg['control.rate'], cfg['control.max_torque']
         self.last = None
         self.sent = 0
         qos = QoSProfile(depth=100)
@@ -97,9 +95,8 @@ def main(args=None) -> int:
     try:
         try:
             node = PDController()
-        except (InvalidParameterTypeException, InvalidParameterValueException) as err:
-            rclpy.logging.get_logger('pd_controller').error(
-                f'{err} (parameters kp, kd, yaw_ref, rate, max_torque are doubles: write 1.0)')
+        except ConfigError as err:
+            rclpy.logging.get_logger(NODE).error(str(err))
             return 2
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

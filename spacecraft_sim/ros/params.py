@@ -11,10 +11,17 @@ checked by the schema (:func:`config.check_value`) instead of by rclpy. So ``-p 
 ``-p hub.mass:=heavy``) gives the schema's message naming the key, value and allowed range
 rather than an InvalidParameterTypeException.
 
-Joint keys are templates ``joint_{k}.<name>`` in the schema; ``panels.count`` is declared and
-read first, then ``joint_1.*`` .. ``joint_N.*``. Overrides that name no declared parameter
-(``-p bogus:=1``, ``-p joint_3.model:=ideal`` with two panels) are refused with the schema's
-message (closest known key suggested).
+Which keys a node declares is the schema's ``nodes`` field: the simulator declares its keys,
+``pd_controller`` the ``control.*`` gains and its own rate and saturation, from the same
+entries (one default, one range, one message).
+
+Joint keys are templates ``joint_{k}.<name>`` in the schema; the simulator declares
+``joint_1.*`` .. ``joint_N.*`` for N = panels.count. The group keys ``joint_k.<name>`` (joints
+2 .. N at once) are accepted as overrides and folded into the per-joint parameters. Overrides
+are validated as a whole by :func:`config.validate` before anything is declared, so the
+node's message for a bad value, an unknown key (``-p bogus:=1``, closest known key
+suggested) or a joint beyond the chain (``-p joint_3.model:=ideal`` with two panels) is the
+offline command's, word for word.
 """
 from __future__ import annotations
 
@@ -45,42 +52,35 @@ def descriptor(key: str, p: Param) -> ParameterDescriptor:
     return d
 
 
-def concrete_keys(n_panels: int) -> list[tuple[str, Param]]:
-    """(key, schema entry) for every parameter of a chain of n panels, panels.count first."""
-    keys = [('panels.count', BY_NAME['panels.count'])]
-    for p in PARAMS:
-        if p.name == 'panels.count':
+def concrete_keys(n_panels: int, node_name: str = 'simulator') -> list[tuple[str, Param]]:
+    """(key, schema entry) for every parameter ``node_name`` declares for a chain of n panels
+    (panels.count first; joint templates made concrete for joints 1 .. n)."""
+    keys = []
+    for p in sorted(PARAMS, key=lambda p: p.name != 'panels.count'):
+        if node_name not in p.nodes:
             continue
         if p.name.startswith(JOINT_PREFIX):
             tail = p.name[len(JOINT_PREFIX):]
-            keys += [(joint_key(k, tail), p) for k in range(1, n_panels + 1)]
+            keys += [(joint_key(k, tail), p.for_joint(joint_key(k, tail), k))
+                     for k in range(1, n_panels + 1)]
         else:
             keys.append((p.name, p))
     return keys
 
 
-def declare_schema(node) -> Config:
-    """Declare every schema key on ``node`` and return the validated Config.
+def declare_schema(node, node_name: str = 'simulator') -> Config:
+    """Validate the node's overrides (command line, parameter files) against the schema,
+    declare every key of ``node_name`` on ``node`` with its validated value and return the
+    Config.
 
     Raises ConfigError (message naming parameter, value and allowed range) for a bad value,
     a wrong type or an override naming no parameter."""
-    overrides = dict(getattr(node, '_parameter_overrides', {}))   # command line + params file
-
-    def override(key: str, p: Param) -> Any:
-        if key not in overrides:
-            return p.default
-        return check_value(key, overrides[key].value, p)          # schema message on error
-
-    count = override('panels.count', BY_NAME['panels.count'])
-    values: dict[str, Any] = {}
-    for key, p in concrete_keys(count):
-        value = override(key, p)
-        node.declare_parameter(key, value, descriptor(key, p))
-        values[key] = value
-    unknown = {k: o.value for k, o in overrides.items()
-               if k not in values and k not in ROS_OWN and not node.has_parameter(k)}
-    # validate() names unknown keys (with a suggestion) and joints beyond panels.count
-    return validate({**values, **unknown})
+    overrides = {k: o.value for k, o in getattr(node, '_parameter_overrides', {}).items()
+                 if k not in ROS_OWN and not node.has_parameter(k)}
+    cfg = validate(overrides)
+    for key, p in concrete_keys(cfg.n_panels, node_name):
+        node.declare_parameter(key, cfg[key], descriptor(key, p))
+    return cfg
 
 
 def runtime_check(key: str, value: Any) -> tuple[bool, str, Any]:
