@@ -71,7 +71,7 @@ def run(args) -> int:
         'recorder': _start('spacecraft_sim.ros.recorder_node',
                            ['-p', f'output:={out}', '-p', f'scenario:={scenario}'],
                            logs / 'recorder.log', env),
-        'pd_controller': _start('controller.pd_controller', ['-p', 'rate:=0.0'],
+        'pd_controller': _start('controller.pd_controller', ['-p', 'control.rate:=0.0'],
                                 logs / 'pd_controller.log', env),
         'simulator': _start('spacecraft_sim.ros.simulator_node',
                             ['--params-file', str(Path(args.config).resolve()),

@@ -36,7 +36,7 @@ from spacecraft_sim.simulation import CSV_COLUMNS, Simulation, SolverError, csv_
 ROOT = Path(__file__).resolve().parents[2]
 # (the velocity-violation check would stop this run first, at t ~ 0.3 s: it is switched off
 # here so that these tests exercise the Newton-failure path; test_properties.py tests it)
-FAIL = {'spring.stiffness_1': 50.0, 'spring.stiffness': 50.0, 'latch.stiffness': 1e12,
+FAIL = {'joint_1.spring_stiffness': 50.0, 'joint_k.spring_stiffness': 50.0, 'latch.stiffness': 1e12,
         'latch.exponent': 3.0, 'solver.max_iterations': 3, 'dt': 0.002,
         'solver.max_velocity_violation': 1e3}
 SAMPLE = 0.01
@@ -159,7 +159,7 @@ def test_controller_death_and_bad_commands(tmp_path):
         '--params-file', str(ROOT / 'config/rigid_ideal.yaml'), '-p', 'dt:=0.002',
         '-p', 'real_time_factor:=0.5', '-p', f'command_timeout:={TIMEOUT}',
         '-p', f'max_command_torque:={MAX_TORQUE}'], dom, tmp_path / 'sim.log')
-    ctl_args = ['-p', 'max_torque:=900.0']
+    ctl_args = ['-p', 'control.max_torque:=900.0']
     ctl = Proc('controller.pd_controller', ctl_args, dom, tmp_path / 'ctl1.log')
     probe = Probe(dom)
     ctl2 = None

@@ -286,7 +286,7 @@ def _start_controller(tmp, slot, sim, probe):
     # the simulator resends its t = 0 odometry while it waits for the first command: once the
     # probe has it, the probe is matched and will see every later message
     probe.wait_for(lambda: probe.received['/spacecraft/odom'], STARTUP, [sim], 'first odometry')
-    return Proc('controller.pd_controller', ['-p', 'rate:=0.0'], domain_id(slot),
+    return Proc('controller.pd_controller', ['-p', 'control.rate:=0.0'], domain_id(slot),
                 tmp / f'ctl{slot}.log')
 
 

@@ -18,8 +18,8 @@ from spacecraft_sim.solver.newmark import NewmarkBeta  # noqa: E402
 from spacecraft_sim.simulation import Simulation  # noqa: E402
 
 # stiff springs and small latch angles: both latches engage within 0.2 s
-LATCH_SOON = {'latch.angle_1': 0.05, 'latch.angle': 0.08, 'spring.stiffness_1': 40.0,
-              'spring.stiffness': 7.5}
+LATCH_SOON = {'joint_1.latch_angle': 0.05, 'joint_k.latch_angle': 0.08, 'joint_1.spring_stiffness': 40.0,
+              'joint_k.spring_stiffness': 7.5}
 
 
 @pytest.fixture(scope='module', autouse=True)

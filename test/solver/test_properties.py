@@ -116,10 +116,10 @@ def base_configs(draw) -> dict:
         'hub.yaw': draw(st.floats(-math.pi, math.pi)),
         'panels.length': draw(st.floats(0.5, 3.0)), 'panels.width': draw(st.floats(0.3, 2.0)),
         'panels.thickness': draw(st.floats(0.005, 0.05)), 'panels.density': draw(decades(3.0, 3.5)),
-        'spring.stiffness_1': draw(decades(-2, 0.5)), 'spring.stiffness': draw(decades(-2, 0.5)),
+        'joint_1.spring_stiffness': draw(decades(-2, 0.5)), 'joint_k.spring_stiffness': draw(decades(-2, 0.5)),
         'ccl.stiffness': draw(decades(-1, 2)),
-        'spring.preload_angle_1': draw(st.floats(0.5, 1.0)) * math.pi,
-        'spring.preload_angle': draw(st.floats(1.0, 1.5)) * math.pi,
+        'joint_1.spring_preload_angle': draw(st.floats(0.5, 1.0)) * math.pi,
+        'joint_k.spring_preload_angle': draw(st.floats(1.0, 1.5)) * math.pi,
         'control.mode': 'none', 'output_period': SAMPLE,
     }
     # Latch stiffness and damping capped by the panel's inertia about the hinge,
@@ -218,9 +218,9 @@ def test_report_examples():
 LIGHT_PANELS = {
     'panels.count': 3, 'panels.model': 'rigid', 'dt': 0.001, 'hub.mass': 10.0,
     'hub.inertia': 1.0, 'hub.x': 0.0, 'panels.length': 0.5, 'panels.width': 0.5,
-    'panels.thickness': 0.005859375, 'panels.density': 100.0, 'spring.stiffness_1': 1.0,
-    'spring.stiffness': 1.0, 'ccl.stiffness': 1.0, 'spring.preload_angle_1': math.pi / 2,
-    'spring.preload_angle': math.pi, 'latch.stiffness': 1e4, 'control.mode': 'none',
+    'panels.thickness': 0.005859375, 'panels.density': 100.0, 'joint_1.spring_stiffness': 1.0,
+    'joint_k.spring_stiffness': 1.0, 'ccl.stiffness': 1.0, 'joint_1.spring_preload_angle': math.pi / 2,
+    'joint_k.spring_preload_angle': math.pi, 'latch.stiffness': 1e4, 'control.mode': 'none',
     'output_period': SAMPLE}
 
 
