@@ -75,10 +75,12 @@ def declare_schema(node, node_name: str = 'simulator') -> Config:
 
     Raises ConfigError (message naming parameter, value and allowed range) for a bad value,
     a wrong type or an override naming no parameter."""
-    overrides = {k: o.value for k, o in getattr(node, '_parameter_overrides', {}).items()
+    given = getattr(node, '_parameter_overrides', {})
+    overrides = {k: o.value for k, o in given.items()
                  if k not in ROS_OWN and not node.has_parameter(k)}
     cfg = validate(overrides)
     for key, p in concrete_keys(cfg.n_panels, node_name):
+        given.pop(key, None)              # declare the converted value (-p dt:=1 -> 1.0)
         node.declare_parameter(key, cfg[key], descriptor(key, p))
     return cfg
 

@@ -105,7 +105,8 @@ def test_group_key_sets_joints_two_to_n_and_a_joint_key_wins():
 def test_replace_with_a_group_key():
     cfg = validate({'panels.count': 3, 'joint_3.latch_angle': 3.0})
     new = cfg.replace(**{'joint_k.latch_angle': 2.0})
-    assert [new.joint(i, 'latch_angle') for i in (1, 2, 3)] == [pytest.approx(math.pi / 2), 2.0, 2.0]
+    assert [new.joint(i, 'latch_angle') for i in (1, 2, 3)] == [
+        pytest.approx(math.pi / 2), 2.0, 2.0]
     assert cfg.replace(**{'joint_2.v1': 0.5})['joint_2.v1'] == 0.5
 
 

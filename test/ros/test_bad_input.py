@@ -1,4 +1,4 @@
-"""Bad input (issue 8): a table of bad configurations fed to the offline command AND the node.
+"""Bad input: a table of bad configurations fed to the offline command AND the node.
 
 Every case must give, from ``python -m spacecraft_sim simulate`` (a scenario file holding the
 case) and from ``python -m spacecraft_sim.ros.simulator_node --ros-args -p key:=value``:
@@ -15,6 +15,8 @@ What the schema expresses, and so what is tested:
 * An empty panel chain is panels.count = 0 (range [1, 16]); zero elements per panel is
   panels.elements = 0 on flexible panels (range [1, 200]).
 * dt <= 0 or larger than the output period: dt (0, 0.01] and the relation dt <= output_period.
+* The pd_controller node declares its parameters (``control.*``) from the same schema, so its
+  messages are the offline ones too (CONTROLLER_CASES).
 
 Node processes cost ~1.5 s of wall time each (0.4 s CPU), so the cases run 6 at a time in
 threads, each node in its own ROS_DOMAIN_ID (90..99) with localhost discovery.
@@ -32,7 +34,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from spacecraft_sim.config.schema import template_of
+from spacecraft_sim.config.schema import param_of
 
 ROOT = Path(__file__).resolve().parents[2]
 NAN, INF = math.nan, math.inf
@@ -63,10 +65,12 @@ CASES = [
      'latch.stiffness', '0.0', None),
     ('latch-stiffness-negative', 'mass/density/stiffness', {'latch.stiffness': -5e5},
      'latch.stiffness', '-500000.0', None),
-    ('spring1-stiffness-negative', 'mass/density/stiffness', {'joint_1.spring_stiffness': -0.1},
-     'joint_1.spring_stiffness', '-0.1', None),
-    ('spring-stiffness-negative', 'mass/density/stiffness', {'joint_k.spring_stiffness': -0.075},
-     'joint_k.spring_stiffness', '-0.075', None),
+    ('spring1-stiffness-negative', 'mass/density/stiffness',
+     {'joint_1.spring_stiffness': -0.1}, 'joint_1.spring_stiffness', '-0.1', None),
+    ('spring-stiffness-negative', 'mass/density/stiffness',
+     {'joint_k.spring_stiffness': -0.075}, 'joint_k.spring_stiffness', '-0.075', None),
+    ('spring2-stiffness-negative', 'mass/density/stiffness',
+     {'joint_2.spring_stiffness': -0.075}, 'joint_2.spring_stiffness', '-0.075', None),
     ('ccl-stiffness-negative', 'mass/density/stiffness', {'ccl.stiffness': -10.0},
      'ccl.stiffness', '-10.0', None),
     ('contact-stiffness-negative', 'mass/density/stiffness',
@@ -114,6 +118,8 @@ CASES = [
     ('v1-zero', 'v_0 >= v_1', {**CLR, 'joint_1.v0': 0.0, 'joint_1.v1': 0.0}, 'joint_1.v1',
      '0.0', None),
     ('v0-negative', 'v_0 >= v_1', {**CLR, 'joint_1.v0': -1e-4}, 'joint_1.v0', '-0.0001', None),
+    ('v0-group-above-v1', 'v_0 >= v_1', {'joint_k.v0': 0.002}, 'joint_2.v0', '0.002',
+     "(set by 'joint_k.v0') = 0.002 must be below 'joint_2.v1' = 0.001: allowed [0, v1) m/s"),
     # --- NaN and infinite values -----------------------------------------------------------
     ('hub-mass-nan', 'NaN/inf', {'hub.mass': NAN}, 'hub.mass', 'nan', None),
     ('hub-mass-inf', 'NaN/inf', {'hub.mass': INF}, 'hub.mass', 'inf', None),
@@ -121,9 +127,10 @@ CASES = [
     ('length-inf', 'NaN/inf', {'panels.length': INF}, 'panels.length', 'inf', None),
     ('restitution-nan', 'NaN/inf', {**CLR, 'joint_1.restitution': NAN}, 'joint_1.restitution',
      'nan', None),
-    ('preload-minus-inf', 'NaN/inf', {'joint_k.spring_preload_angle': -INF}, 'joint_k.spring_preload_angle',
-     '-inf', None),
-    ('latch-angle-nan', 'NaN/inf', {'joint_1.latch_angle': NAN}, 'joint_1.latch_angle', 'nan', None),
+    ('preload-minus-inf', 'NaN/inf', {'joint_k.spring_preload_angle': -INF},
+     'joint_k.spring_preload_angle', '-inf', None),
+    ('latch-angle-nan', 'NaN/inf', {'joint_1.latch_angle': NAN}, 'joint_1.latch_angle', 'nan',
+     None),
     ('kp-inf', 'NaN/inf', {'control.mode': 'pd', 'control.kp': INF}, 'control.kp', 'inf', None),
     ('rtf-nan', 'NaN/inf', {'real_time_factor': NAN}, 'real_time_factor', 'nan', None),
     ('yaw-minus-inf', 'NaN/inf', {'hub.yaw': -INF}, 'hub.yaw', '-inf', None),
@@ -165,12 +172,18 @@ CASES = [
      'allowed (0, output_period] s'),
     ('output-period-zero', 'dt', {'output_period': 0.0}, 'output_period', '0.0', None),
     # --- latch angles outside their range ----------------------------------------------------
-    ('latch1-zero', 'latch angle', {'joint_1.latch_angle': 0.0}, 'joint_1.latch_angle', '0.0', None),
-    ('latch1-above-pi', 'latch angle', {'joint_1.latch_angle': 4.0}, 'joint_1.latch_angle', '4.0', None),
-    ('latch1-negative', 'latch angle', {'joint_1.latch_angle': -1.5708}, 'joint_1.latch_angle', '-1.5708',
+    ('latch1-zero', 'latch angle', {'joint_1.latch_angle': 0.0}, 'joint_1.latch_angle', '0.0',
      None),
-    ('latch-above-2pi', 'latch angle', {'joint_k.latch_angle': 7.0}, 'joint_k.latch_angle', '7.0', None),
-    ('latch-below-min', 'latch angle', {'joint_k.latch_angle': 0.01}, 'joint_k.latch_angle', '0.01', None),
+    ('latch1-above-pi', 'latch angle', {'joint_1.latch_angle': 4.0}, 'joint_1.latch_angle', '4.0',
+     'allowed [0.05, 3.14159] rad'),
+    ('latch1-negative', 'latch angle', {'joint_1.latch_angle': -1.5708}, 'joint_1.latch_angle',
+     '-1.5708', None),
+    ('latch-above-2pi', 'latch angle', {'joint_k.latch_angle': 7.0}, 'joint_k.latch_angle', '7.0',
+     'allowed [0.05, 6.28319] rad'),
+    ('latch2-above-2pi', 'latch angle', {'joint_2.latch_angle': 7.0}, 'joint_2.latch_angle',
+     '7.0', None),
+    ('latch-below-min', 'latch angle', {'joint_k.latch_angle': 0.01}, 'joint_k.latch_angle',
+     '0.01', None),
     # --- elements per flexible panel -----------------------------------------------------
     ('elements-zero', 'elements per panel', {'panels.model': 'flexible', 'panels.elements': 0},
      'panels.elements', '0', None),
@@ -212,7 +225,7 @@ IDS = [c[0] for c in CASES]
 def expected_words(case) -> list[str]:
     _, _, _, key, value, allowed = case
     if allowed is None:
-        p = template_of(key)
+        p = param_of(key)
         allowed = 'allowed ' + p.range_text()
     return [f"'{key}'", value, allowed]
 
@@ -386,3 +399,89 @@ def test_offline_flags_and_files(tmp_path, cid, flags, file_text, words):
     assert 'Traceback' not in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
     for w in words:
         assert w in p.stderr, (w, p.stderr)
+
+
+# --- pd_controller: its parameters are schema entries, declared by the same helper --------
+CONTROLLER_CASES = [
+    ('ctl-kp-negative', {'control.kp': -1.0}, 'control.kp', '-1.0', None),
+    ('ctl-kd-nan', {'control.kd': NAN}, 'control.kd', 'nan', None),
+    ('ctl-yaw-ref-above-pi', {'control.yaw_ref': 4.0}, 'control.yaw_ref', '4.0', None),
+    ('ctl-rate-negative', {'control.rate': -1.0}, 'control.rate', '-1.0', None),
+    ('ctl-max-torque-string', {'control.max_torque': 'big'}, 'control.max_torque', "'big'",
+     None),
+    ('ctl-misspelt', {'control.kpp': 1.0}, 'control.kpp', '1.0', "Did you mean 'control.kp'"),
+]
+CTL_IDS = [c[0] for c in CONTROLLER_CASES]
+
+
+def run_controller(values: dict, slot: int) -> dict:
+    args = []
+    for k, v in values.items():
+        args += ['-p', f'{k}:={ros_text(v)}']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(80 + slot % 10),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+    p = subprocess.Popen([sys.executable, '-m', 'controller.pd_controller', '--ros-args', *args],
+                         cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True, start_new_session=True)
+    try:
+        out, _ = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:      # the node accepted the value and runs: a failure
+        os.killpg(p.pid, 9)
+        out, _ = p.communicate()
+        return {'rc': None, 'err': out}
+    return {'rc': p.returncode, 'err': out}
+
+
+@pytest.fixture(scope='module')
+def controller_results():
+    with ThreadPoolExecutor(WORKERS) as ex:
+        res = ex.map(lambda c, i: run_controller(c[1], i), CONTROLLER_CASES,
+                     range(len(CONTROLLER_CASES)))
+        return dict(zip(CTL_IDS, res))
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('case', CONTROLLER_CASES, ids=CTL_IDS)
+def test_pd_controller_rejects_with_the_schema_message(case, controller_results):
+    from spacecraft_sim.config import ConfigError, validate
+    _, values, key, value, allowed = case
+    r = controller_results[case[0]]
+    assert r['rc'] == 2, (r['rc'], r['err'])
+    line = check_one_paragraph(r['err'], key)
+    assert '[ERROR]' in line and '[pd_controller]' in line, line
+    with pytest.raises(ConfigError) as err:
+        validate(values)
+    assert line.split(']: ', 1)[1] == str(err.value), (line, str(err.value))
+    for w in expected_words((None, None, None, key, value, allowed)):
+        assert w in line, (w, line)
+
+
+def test_pd_controller_declares_the_schema_entries():
+    """In-process (no topics exchanged): the declared parameters, their values and their
+    descriptors are the schema's (ros/params.descriptor), overrides are converted by it."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.parameter import Parameter
+
+    from controller.pd_controller import PDController
+    from spacecraft_sim.config.schema import PARAMS
+    from spacecraft_sim.ros.params import descriptor
+
+    rclpy.init()
+    try:
+        node = PDController(parameter_overrides=[Parameter('control.kp', value=500),
+                                                 Parameter('control.rate', value=0.0)])
+        try:
+            ours = [p for p in PARAMS if 'pd_controller' in p.nodes]
+            declared = {n for n in node._parameters if n.startswith('control.')}
+            assert declared == {p.name for p in ours}
+            for p in ours:
+                got = node.describe_parameter(p.name)
+                assert got.description == descriptor(p.name, p).description
+                assert got.read_only
+            assert (node.kp, node.kd, node.yaw_ref, node.rate, node.max_torque) == (
+                500.0, 200.0, 0.0, 0.0, 1e4)
+            assert isinstance(node.get_parameter('control.kp').value, float)
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown()
