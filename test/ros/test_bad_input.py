@@ -323,7 +323,7 @@ def check_one_paragraph(text: str, key: str) -> str:
 
 
 # --- the tests ---------------------------------------------------------------------------------
-def test_table_covers_the_issue():
+def test_table_covers_every_category():
     assert len(CASES) >= 60 and len(set(IDS)) == len(IDS)
     cats = {c[1] for c in CASES}
     assert REQUIRED_CATEGORIES <= cats, REQUIRED_CATEGORIES - cats
