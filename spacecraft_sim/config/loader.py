@@ -201,8 +201,8 @@ def defaults(n_panels: int) -> dict[str, Any]:
 def validate(values: Mapping[str, Any]) -> Config:
     """A complete Config from partial values, or ConfigError for the first problem found.
 
-    Order: defaults, then group keys ``joint_k.<name>`` (joints 2 .. n), then every other key;
-    so ``joint_<i>.<name>`` wins over the group key whatever the order of ``values``."""
+    A group key ``joint_k.<name>`` sets the joints 2 .. n that ``values`` does not name
+    themselves, so ``joint_<i>.<name>`` wins over it whatever the order of ``values``."""
     raw = dict(values)
     count_param = BY_NAME['panels.count']
     n = check_value('panels.count', raw.get('panels.count', count_param.default), count_param)
@@ -212,21 +212,19 @@ def validate(values: Mapping[str, Any]) -> Config:
         param = param_of(key)
         if param is None:
             raise _unknown(key, value)
-        value = check_value(key, value, param)
         joint = split_joint_key(key)
-        if joint is None:
-            out[key] = value
-        elif joint[0] is None:              # group key: joints 2 .. n not named themselves
-            for k in range(2, n + 1):
-                if joint_key(k, joint[1]) not in raw:
-                    out[joint_key(k, joint[1])] = value
-                    origin[joint_key(k, joint[1])] = key
-        elif 1 <= joint[0] <= n:
-            out[key] = value
-        else:
+        if joint is not None and joint[0] is not None and not 1 <= joint[0] <= n:
             raise ConfigError(f'parameter {key!r} = {value!r} names joint {joint[0]}, but the '
                               f'chain has panels.count = {n} joints: allowed joint_1 .. '
                               f'joint_{n}.')
+        value = check_value(key, value, param)
+        if joint is None or joint[0] is not None:
+            out[key] = value
+            continue
+        for k in range(2, n + 1):           # group key
+            if joint_key(k, joint[1]) not in raw:
+                out[joint_key(k, joint[1])] = value
+                origin[joint_key(k, joint[1])] = key
     _check_relations(out, origin)
     return out
 

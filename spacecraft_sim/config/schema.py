@@ -60,12 +60,11 @@ class Param:
 
     def for_joint(self, key: str, i: int) -> 'Param':
         """This joint template as the entry of the concrete key of joint i (1-based)."""
-        if i == 1 and (self.first_default is not None or self.first_high is not None):
-            return replace(self, name=key, first_default=None, first_high=None,
-                           default=self.default if self.first_default is None
-                           else self.first_default,
-                           high=self.high if self.first_high is None else self.first_high)
-        return replace(self, name=key, first_default=None, first_high=None)
+        first = i == 1
+        default = self.first_default if first and self.first_default is not None else self.default
+        high = self.first_high if first and self.first_high is not None else self.high
+        return replace(self, name=key, default=default, high=high, first_default=None,
+                       first_high=None)
 
 
 PI = math.pi
