@@ -1,9 +1,11 @@
-"""A run of the spacecraft model: stepping to target times, latch events, outputs.
+"""A run of the spacecraft model: the facade the offline command, the ROS 2 simulator node
+and the studies use.
 
-This is the one interface the offline command, the ROS 2 simulator node and the studies
-use. :meth:`Simulation.advance` steps the Newmark solver with the configured dt (shortened
-to land exactly on the target, halved on a failed Newton solve) and raises
-:class:`SolverError` with the time and the reason when it cannot go on.
+:class:`Simulation` builds the model (:class:`~spacecraft_sim.model.spacecraft.SpacecraftModel`)
+and its integrator (:class:`~spacecraft_sim.solver.newmark.Newmark` with the options of the
+config, unless one is given), advances it to target times, turns a failed
+:class:`~spacecraft_sim.solver.base.Result` into :class:`SolverError` (with the time and the
+reason), and computes the outputs of the current state.
 """
 from __future__ import annotations
 
@@ -14,13 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from spacecraft_sim.config.loader import Config
-from spacecraft_sim.errors import SolverError  # noqa: F401  (re-exported)
+from spacecraft_sim.errors import SolverError
 from spacecraft_sim.model.spacecraft import SpacecraftModel
-from spacecraft_sim.solver.fast import make_solver
-from spacecraft_sim.solver.newmark import NewmarkBeta  # noqa: F401  (re-exported)
-from spacecraft_sim.solver.step_control import make_stepper
-
-MAX_HALVINGS = 6
+from spacecraft_sim.solver.base import MAX_HALVINGS, Integrator, Options, Result, Status
+from spacecraft_sim.solver.newmark import Newmark
 
 
 def penetration_message(t: float, joint: int, penetration: float, limit: float) -> str:
@@ -35,17 +34,23 @@ def velocity_violation_message(t: float, violation: float, limit: float) -> str:
             'reduce dt)')
 
 
-def velocity_violation(chain, q: np.ndarray, v: np.ndarray) -> float:
-    """max |Phi_q v| in m/s: rigid-length rows |d|^2 - l^2 divided by 2 l, joint rows as is."""
-    phi, Phi_q = chain.constraints(q)
-    if not len(phi):
-        return 0.0
-    w = Phi_q @ v
-    n_r = len(chain.rig_l2)
-    w[:n_r] /= 2.0 * np.sqrt(chain.rig_l2)
-    return float(np.max(np.abs(w)))
+def failure_message(r: Result) -> str:
+    """The SolverError message of a failed advance."""
+    if r.status is Status.NEWTON_FAILED:
+        return (f'solver failed at t = {r.t:.6f} s: Newton did not converge '
+                f'(after {MAX_HALVINGS} step halvings)')
+    if r.status is Status.NON_FINITE:
+        return f'solver failed at t = {r.t:.6f} s: non-finite state'
+    if r.status is Status.PENETRATION:
+        return penetration_message(r.t, r.joint, r.value, r.limit)
+    if r.status is Status.VELOCITY_VIOLATION:
+        return velocity_violation_message(r.t, r.value, r.limit)
+    raise ValueError(f'not a failure: {r}')
 
 
+def make_integrator(cfg: Config, model: SpacecraftModel, **options) -> Newmark:
+    """The configured Newmark integrator of ``model`` (``options`` override the config's)."""
+    return Newmark(model, Options.from_config(cfg, bool(model.contacts), **options))
 
 
 @dataclass
@@ -75,96 +80,57 @@ class Outputs:
 
 
 class Simulation:
-    """Holds the model and the solver; advances in time; reports outputs and counters."""
+    """The model and its integrator; advances in time; reports outputs and counters.
 
-    def __init__(self, cfg: Config):
+    ``integrator``: an :class:`~spacecraft_sim.solver.base.Integrator` built on a model of
+    ``cfg`` (its ``model`` is this simulation's), used instead of the configured one until
+    :meth:`reset`."""
+
+    def __init__(self, cfg: Config, integrator: Integrator | None = None):
         self.cfg = cfg
-        self.reset()
+        if integrator is None:
+            self.reset()
+        else:
+            self.model, self.solver = integrator.model, integrator
 
     def reset(self) -> None:
-        cfg = self.cfg
-        self.model = SpacecraftModel(cfg)
-        m = self.model
-        self.solver = make_solver(cfg, m)    # NewmarkBeta, or the numba FastNewmark
-        self.latch_times = np.full(cfg.n_panels, np.nan)
-        self.last_step_wall = 0.0
-        self.wall_time = 0.0
-        self.peak_contact_force = np.zeros(cfg.n_panels)
-        self.stepper = make_stepper(cfg, m)
+        """A fresh model and configured integrator at t = 0."""
+        self.model = SpacecraftModel(self.cfg)
+        self.solver = make_integrator(self.cfg, self.model)
 
     @property
     def t(self) -> float:
         return self.solver.t
+
+    @property
+    def latch_times(self) -> np.ndarray:
+        """Time each latch engaged (s; NaN while open)."""
+        return self.solver.latch_times
+
+    @property
+    def peak_contact_force(self) -> np.ndarray:
+        """Largest clearance-contact normal force of each joint so far (N)."""
+        return self.solver.peak_contact_force
 
     def set_hub_torque(self, tau: float) -> None:
         """External torque command on the hub (N m), held until changed."""
         self.model.hub_torque.command = float(tau)
 
     def advance(self, t_target: float) -> None:
-        """Step until t == t_target, in equal steps no longer than dt.
-
-        A remainder below 1e-6 dt (round-off of the time sum) is absorbed by snapping the
-        clock: a step that short would divide by beta h^2 ~ 1e-23 in the acceleration."""
-        if hasattr(self.solver, 'advance_simulation'):     # numba backend: the loops, compiled
-            return self.solver.advance_simulation(self, t_target)
-        if self.stepper is not None:
-            return self.stepper.advance(self, t_target)
-        dt = self.cfg['dt']
-        remaining = t_target - self.t
-        if remaining <= 1e-6 * dt:
-            if remaining > 0.0:
-                self.solver.t = t_target
-            return
-        while remaining > 1e-6 * dt:
-            n = max(1, math.ceil(remaining / dt - 1e-6))
-            self._step(remaining / n)
-            remaining = t_target - self.t
-        self.solver.t = t_target
-
-    def _step(self, h: float) -> None:
-        s, m = self.solver, self.model
-        theta_before = m.theta_ref.copy()
-        t0 = time.perf_counter()
-        for _ in range(MAX_HALVINGS + 1):
-            result = s.step(h) if self.stepper is None else self.stepper.step(s, h)
-            if result.success:
-                h = getattr(result, 'h', h)
-                break
-            h /= 2.0
-        else:
-            raise SolverError(f'solver failed at t = {s.t:.6f} s: {result.message} '
-                              f'(after {MAX_HALVINGS} step halvings)', s.t)
-        if not np.all(np.isfinite(s.q)):
-            raise SolverError(f'solver failed at t = {s.t:.6f} s: non-finite state', s.t)
-        new = m.accept(s.t, s.q, s.v)
-        for c in m.contacts:
-            if c.penetration > self.cfg['solver.max_penetration']:
-                raise SolverError(penetration_message(s.t, c.joint, c.penetration,
-                                                      self.cfg['solver.max_penetration']), s.t)
-        vv = velocity_violation(m.chain, s.q, s.v)
-        if vv > self.cfg['solver.max_velocity_violation']:
-            raise SolverError(velocity_violation_message(
-                s.t, vv, self.cfg['solver.max_velocity_violation']), s.t)
-        for k in np.flatnonzero(new):
-            th0, th1, thl = theta_before[k], m.theta_ref[k], m.latches.angle[k]
-            frac = (thl - th0) / (th1 - th0) if th1 != th0 else 1.0
-            self.latch_times[k] = s.t - h + h * min(max(frac, 0.0), 1.0)
-        for c in m.contacts:
-            self.peak_contact_force[c.joint - 1] = max(self.peak_contact_force[c.joint - 1],
-                                                       c.normal_force)
-        self.last_step_wall = time.perf_counter() - t0
-        self.wall_time += self.last_step_wall
+        """Step until t == t_target; raises SolverError (time and reason) when the
+        integrator cannot go on (its state stays that of the last accepted step)."""
+        result = self.solver.advance(t_target)
+        if not result.ok:
+            raise SolverError(failure_message(result), result.t)
 
     def stats(self) -> dict:
-        s = self.solver
-        return {'steps': s.n_steps, 'newton_iterations': s.n_iterations,
-                'factorizations': s.n_factorizations, 'failed_steps': s.n_failed,
-                'last_step_wall': self.last_step_wall, 'wall_time': self.wall_time}
+        """The integrator's counters (steps, newton_iterations, factorizations,
+        failed_steps, linear_solves, rejected_steps), smallest_step and wall times."""
+        return self.solver.stats()
 
     def attitude(self) -> tuple[np.ndarray, float]:
-        """(theta, yaw) now, for free: every accepted step sets the model's unwrapping
-        references to exactly these values (SpacecraftModel.accept, kernels._accept), so a
-        sample needs no evaluation (model.angles/yaw cost ~30 us in numpy)."""
+        """(theta, yaw) now, without an evaluation: every accepted step sets the model's
+        unwrapping references to exactly these values."""
         return self.model.theta_ref.copy(), float(self.model.yaw_ref)
 
     def constraint_violation(self) -> float:

@@ -65,7 +65,7 @@ class SimulatorNode(Node):
         self.n = cfg.n_panels
         self._joint_models = tuple(cfg[f'joint_{k}.model'] for k in range(1, self.n + 1))
         if cfg['solver.backend'] == 'numba':    # compile before real-time pacing starts
-            from spacecraft_sim.solver.fast import warm_up
+            from spacecraft_sim.solver import warm_up
             self.get_logger().info(f'numba kernels ready in {warm_up():.1f} s')
         self.sim = Simulation(cfg)
         self.lockstep = cfg['lockstep']

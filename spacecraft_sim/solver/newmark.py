@@ -1,126 +1,155 @@
-"""Newmark-beta integration of index-3 constrained equations of motion (paper Sec. 5, Fig. 6).
+"""The Newmark-beta integrator of the spacecraft model (paper Sec. 5, Fig. 6): the
+:class:`~spacecraft_sim.solver.base.Integrator` whose method is the step loop of
+:mod:`spacecraft_sim.solver.compiled.loop` (trapezoidal rule beta = 1/4, gamma = 1/2;
+Newton on (q, beta h^2 lambda); fixed or error-controlled steps; full or modified Newton).
 
-    M a + Phi_q^T lambda = Q(t, q, v),   Phi(q) = 0
+The model enters as the flat arrays of :func:`spacecraft_sim.solver.compiled.arrays.build_arrays`
+with the iteration matrix in a fixed band ordering (reverse Cuthill-McKee of its
+structural pattern, or dense). The integrator's state arrays are the kernels' arrays; the
+state frozen between steps is the model's own (``theta_ref``, ``latches.engaged``,
+updated in place), and after each advance the model's ``yaw_ref`` and the clearance joints'
+onset state and outputs are set from the kernels' (so that the model serves outputs and
+energy at the current state).
 
-Per step, with q_(n+1) as the primary unknown (the paper's reduction of Eq. 43),
-
-    a = (q - q_n - h v_n) / (beta h^2) - (1 / (2 beta) - 1) a_n
-    v = v_n + h ((1 - gamma) a_n + gamma a)
-
-and Newton's method solves the residual [beta h^2 (M a + Phi_q^T lambda - Q); Phi] = 0 for
-(q, mu = beta h^2 lambda), with the iteration matrix
-
-    [[M + beta h^2 (H_lambda - Q_q) - gamma h Q_v, Phi_q^T], [Phi_q, 0]].
-
-beta = 1/4, gamma = 1/2 (trapezoidal rule: second order, no numerical damping).
-
-Newton starts from the predictor a_(n+1) ~ a_(n-1) + a_n - a_(n-2), not a_n. The
-trapezoidal rule leaves an alternating mode a_(n+1) = -a_n (+ smooth) in the accelerations
-and multipliers undamped: it lives in the constraint-reaction directions, q and v see only
-a_n + a_(n+1), and every impact kicks it. After minutes of clearance-joint chatter its
-amplitude was 6e3 m/s^2 against a consistent acceleration of 4e-5 m/s^2 (rigid_clearance,
-200 s, PD): the predictor a_n then missed by 2e-4 m (the whole clearance), full Newton
-needed 13-23 iterations per step instead of 2-3, and the run slowed down as it went
-(real-time factor 13 at 40 s, 1.2 at 340 s, offline). The predictor above continues the
-mode exactly and extrapolates the smooth part linearly; at the first steps the missing
-history is a_0. (stepping.py's error estimate reads a_(n-1) from the same history.)
-
-Like scipy's ``integrate._ivp`` solvers, a step reports success and a message, leaves the state
-untouched on failure, and counters are kept for free.
-
-A ``problem`` provides: ``M`` (n, n), ``n_constraints``, ``forces(t, q, v) -> (Q, Q_q, Q_v)``,
-``constraints(q) -> (Phi, Phi_q)`` and ``constraint_hessian(q, lam) -> d(Phi_q^T lam)/dq``.
+``options.backend``: 'numba' runs the compiled entry points; 'interpreted' (or numba not
+installed) runs the same functions uncompiled (:func:`spacecraft_sim.jit.interpreted`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import logging
+import time
 
 import numpy as np
 
+from spacecraft_sim import jit
+from spacecraft_sim.errors import ConfigError
+from spacecraft_sim.solver.base import Integrator, Options
+from spacecraft_sim.solver.compiled import loop
+from spacecraft_sim.solver.compiled.arrays import (band_ordering, build_arrays,
+                                                   contacts_from_arrays, contacts_to_arrays,
+                                                   matrix_pattern)
 
-@dataclass
-class StepResult:
-    success: bool
-    message: str
-    iterations: int
+log = logging.getLogger(__name__)
+_ENTRY_POINTS = ('advance', 'advance_controlled', 'generalized_force')
 
 
-class NewmarkBeta:
-    """State (t, q, v, a, lam, and a_pred = [a_(n-1), a_(n-2)]) advanced one step at a time
-    by :meth:`step`."""
+def _kernels(backend: str) -> dict:
+    if backend == 'numba' and not jit.available():
+        log.warning('solver.backend = numba: numba is not installed; running the step loop '
+                    'interpreted (slow)')
+        backend = 'interpreted'
+    if backend == 'interpreted':
+        return {name: jit.interpreted(getattr(loop, name)) for name in _ENTRY_POINTS}
+    return {name: getattr(loop, name) for name in _ENTRY_POINTS}
 
-    def __init__(self, problem, t0: float, q0: np.ndarray, v0: np.ndarray, *,
-                 beta: float = 0.25, gamma: float = 0.5, tol: float = 1e-10,
-                 max_iter: int = 25):
-        self.problem = problem
-        self.beta, self.gamma, self.tol, self.max_iter = beta, gamma, tol, max_iter
-        self.t = float(t0)
-        self.q = np.array(q0, float)
-        self.v = np.array(v0, float)
-        self.n, self.m = problem.M.shape[0], problem.n_constraints
-        self.n_steps = self.n_iterations = self.n_factorizations = self.n_failed = 0
-        self.a, self.lam = self.consistent_acceleration()
-        self.a_pred = np.array([self.a, self.a])      # [a_(n-1), a_(n-2)]: the predictor's history
-        self._J = np.zeros((self.n + self.m, self.n + self.m))     # iteration matrix buffer
 
-    def consistent_acceleration(self) -> tuple[np.ndarray, np.ndarray]:
-        """Solve [[M, Phi_q^T], [Phi_q, 0]] [a; lambda] = [Q; -(Phi_q v)_q v] at the current state."""
-        p, n, h = self.problem, self.n, 1e-7
-        Q = self.generalized_force()
-        _, Phi_q = p.constraints(self.q)
-        _, Phi_q_ahead = p.constraints(self.q + h * self.v)
-        gamma_c = -((Phi_q_ahead - Phi_q) / h) @ self.v
-        A = np.block([[p.M, Phi_q.T], [Phi_q, np.zeros((self.m, self.m))]])
-        sol = np.linalg.solve(A, np.concatenate([Q, gamma_c]))
-        return sol[:n], sol[n:]
+def _check_supported(cfg) -> None:
+    damping = cfg.get('panels.damping', 0.0)
+    if cfg['panels.model'] == 'flexible' and damping != 0.0 and \
+            not any('damp' in f for f in loop.FastArrays._fields):
+        raise ConfigError(f'panels.damping = {damping:g}: structural damping is not in the '
+                          'step loop yet; allowed: 0')
+
+
+class Newmark(Integrator):
+    """Newmark-beta on a SpacecraftModel through the compiled step loop."""
+
+    def __init__(self, model, options: Options):
+        super().__init__(model, options)
+        _check_supported(model.cfg)
+        o = options
+        self._k = _kernels(o.backend)
+        reuse = int(o.jacobian_reuse)
+        pos, kl, ku = band_ordering(matrix_pattern(model, reuse == 0), o.ordering)
+        self.P = build_arrays(model, pos, kl, ku, coupled=reuse == 0)._replace(
+            max_pen=float(o.max_penetration), max_vv=float(o.max_velocity_violation))
+        self.W = loop.make_work(self.n, self.m, len(self.P.ang_a), self.P.dir_idx.shape[0])
+        N = self.n + self.m
+        self._LU = np.zeros((N, N))
+        self._piv = np.zeros(N, np.int64)
+        self._meta = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+        self._ctl = np.array([o.dt, o.dt, 0.0, o.error_tolerance])
+        self._detail = np.zeros(2)
+        self._yaw = np.array([float(model.yaw_ref)])
+        model.theta_ref = np.ascontiguousarray(model.theta_ref, float)
+        contacts_to_arrays(model, self.P.cl_state, self.P.cl_out)
+        self._start(model.forces(0.0, self._q, self._v)[0])
+
+    @property
+    def smallest_step(self) -> float:
+        return float(self._ctl[1])
+
+    @smallest_step.setter
+    def smallest_step(self, value: float) -> None:      # the base's initial value
+        if hasattr(self, '_ctl'):
+            self._ctl[1] = value
+
+    @property
+    def next_step(self) -> float:
+        """The step the error control proposes next (s)."""
+        return float(self._ctl[0])
+
+    @property
+    def peak_contact_force(self) -> np.ndarray:
+        peak = np.zeros(len(self.latch_times))
+        for c, joint in enumerate(self.model.contacts):
+            peak[joint.joint - 1] = self.P.cl_out[c, 3]
+        return peak
+
+    def reset_peak_contact_force(self) -> None:
+        """Restart the peak normal forces from 0 (e.g. per sampling interval)."""
+        self.P.cl_out[:, 3] = 0.0
 
     def generalized_force(self) -> np.ndarray:
-        """Q(q, v) at the current state (the tangents are not needed here)."""
-        return self.problem.forces(self.t, self.q, self.v)[0]
+        """Q(q, v) from the compiled assembly (no tangents)."""
+        m = self.model
+        out = np.zeros(self.n)
+        self._k['generalized_force'](self.P, self.W, self._q, self._v, m.theta_ref,
+                                     float(self._yaw[0]), m.latches.engaged,
+                                     float(m.hub_torque.command), self._LU, out)
+        return out
 
-    def step(self, h: float) -> StepResult:
-        """One step of size h; on success the state moves to t + h."""
-        p, n, beta, gamma = self.problem, self.n, self.beta, self.gamma
-        t1 = self.t + h
-        bh2 = beta * h * h
-        # Unknown: the increment dq = q_(n+1) - q_n (small), so that the acceleration
-        # (dq - h v_n - h^2 (1/2 - beta) a_n) / (beta h^2) loses no digits to |q| ~ 1 m.
-        base = h * self.v + h * h * (0.5 - beta) * self.a
-        v_base = self.v + h * (1.0 - gamma) * self.a
-        dq = base + bh2 * (self.a_pred[0] + self.a - self.a_pred[1])            # predictor
-        mu = bh2 * self.lam
-        J = self._J
-        for it in range(1, self.max_iter + 1):
-            q = self.q + dq
-            a = (dq - base) / bh2
-            v = v_base + gamma * h * a
-            Q, Q_q, Q_v = p.forces(t1, q, v)
-            Phi, Phi_q = p.constraints(q)
-            r = np.concatenate([bh2 * (p.M @ a - Q) + Phi_q.T @ mu, Phi])
-            J[:n, :n] = p.M + bh2 * (p.constraint_hessian(q, mu / bh2) - Q_q) - gamma * h * Q_v
-            J[:n, n:] = Phi_q.T
-            J[n:, :n] = Phi_q
-            try:
-                dx = np.linalg.solve(J, -r)
-            except np.linalg.LinAlgError:
-                return self._fail(it, f'singular iteration matrix at t = {t1:.6g} s')
-            self.n_factorizations += 1
-            if not np.all(np.isfinite(dx)):
-                return self._fail(it, f'non-finite Newton update at t = {t1:.6g} s')
-            dq = dq + dx[:n]
-            mu = mu + dx[n:]
-            if np.max(np.abs(dx[:n])) <= self.tol * (1.0 + np.max(np.abs(self.q))):
-                a = (dq - base) / bh2
-                self.a_pred = np.array([self.a, self.a_pred[0]])
-                self.t, self.q, self.v, self.a = t1, self.q + dq, v_base + gamma * h * a, a
-                self.lam = mu / bh2
-                self.n_steps += 1
-                self.n_iterations += it
-                return StepResult(True, 'converged', it)
-        return self._fail(self.max_iter, f'Newton did not converge in {self.max_iter} '
-                          f'iterations at t = {t1:.6g} s (h = {h:.3g} s)')
+    def _advance(self, t_target: float):
+        m, o, P = self.model, self.options, self.P
+        args = (o.beta, o.gamma, o.tolerance, o.max_iterations, int(o.jacobian_reuse),
+                self._tt, self._q, self._v, self._a, self._lam, self._ap, m.theta_ref,
+                self._yaw, m.latches.engaged, float(m.hub_torque.command), self.latch_times,
+                self._LU, self._piv, self._meta, self.counters, self._ctl, self._detail)
+        if o.step_control == 'error':
+            code = self._k['advance_controlled'](P, self.W, t_target, o.dt, o.error_tolerance,
+                                                 o.min_step, *args)
+        else:
+            code = self._k['advance'](P, self.W, t_target, o.dt, *args)
+        m.yaw_ref = float(self._yaw[0])
+        contacts_from_arrays(m, P.cl_state, P.cl_out)
+        joint = value = None
+        if code == loop.PENETRATION:
+            joint = m.contacts[int(self._detail[0])].joint
+        if code in (loop.PENETRATION, loop.VELOCITY_VIOLATION):
+            value = float(self._detail[1])
+        return int(code), joint, value
 
-    def _fail(self, iterations: int, message: str) -> StepResult:
-        self.n_failed += 1
-        self.n_iterations += iterations
-        return StepResult(False, message, iterations)
+
+def warm_up() -> float:
+    """Compile (or load from the cache) every entry point of the step loop on small
+    problems (fixed and error-controlled steps, full and modified Newton, rigid and
+    flexible panels, clearance joints, PD control); returns the seconds it took. Call it
+    before real-time pacing starts."""
+    from spacecraft_sim.config.loader import load_config
+    from spacecraft_sim.model.spacecraft import SpacecraftModel
+    t0 = time.perf_counter()
+    if not jit.available():
+        return 0.0
+    for over in ({'panels.model': 'rigid'},
+                 {'panels.model': 'flexible', 'panels.elements': 1, 'control.mode': 'pd'},
+                 {'panels.model': 'rigid', 'joint_1.model': 'clearance'}):
+        for reuse in (0, 5):
+            cfg = load_config(None, {**over, 'solver.backend': 'numba',
+                                     'solver.jacobian_reuse': reuse})
+            model = SpacecraftModel(cfg)
+            for mode in ('fixed', 'error'):
+                s = Newmark(model, Options.from_config(cfg, bool(model.contacts),
+                                                       step_control=mode))
+                s.advance(3 * cfg['dt'])
+                s.consistent_acceleration()
+    return time.perf_counter() - t0

@@ -1,15 +1,15 @@
-"""Banded LU with partial pivoting (numba), for the iteration matrix ordered by reverse
-Cuthill-McKee (``fast_model.py``); kl = ku = N - 1 is a dense LU."""
+"""Banded LU with partial pivoting, for the iteration matrix in the reverse Cuthill-McKee
+ordering of :func:`spacecraft_sim.solver.compiled.arrays.band_ordering` (lower and upper
+band widths kl, ku; kl = ku = N - 1 is a dense LU). LAPACK's dgbtf2/dgbtrs scheme on dense
+storage: row swaps within the band, fill-in up to kl + ku above the diagonal."""
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from spacecraft_sim.jit.cache import configure
+from spacecraft_sim.jit import jit
 
-configure()      # before the first @njit(cache=True): see numba_cache.py
 
-@njit(cache=True, error_model='numpy')
+@jit
 def band_lu(A, kl, ku, piv):
     """In-place LU with partial pivoting of a band matrix held in dense storage (gbtf2 style:
     row swaps applied to the trailing columns only). False if singular."""
@@ -41,7 +41,7 @@ def band_lu(A, kl, ku, piv):
     return True
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def band_solve(A, kl, ku, piv, b):
     """Solve with the factors of :func:`band_lu`, in place on b."""
     N = A.shape[0]

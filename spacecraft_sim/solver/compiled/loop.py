@@ -1,76 +1,95 @@
-"""Compiled (numba) kernels of the fast path: the whole Newmark-beta step loop in one call.
+"""The step loop: Newmark-beta steps with Newton's method, fixed-step and error-controlled
+advance to a target time, and the between-step bookkeeping (paper Sec. 5).
 
-Same equations, same Newton iteration and same stepping rule as ``model.py``, ``newmark.py``
-and ``Simulation.advance`` (ideal joints; rigid NCF or flexible ANCF panels; springs, cable
-loop, latches, hub torque command / PD): with ``reuse = 0`` (full Newton) the results agree
-with the numpy path to round-off (``test/test_backends.py`` checks 1e-12). The model is
-passed as a :class:`FastArrays` namedtuple of flat arrays, built by ``fast_model.py``.
+This is the only stepping code of the package. Every function is a :func:`spacecraft_sim.jit.jit`
+kernel: compiled by numba when it is installed, and runnable uncompiled, with all its
+callees, through :func:`spacecraft_sim.jit.interpreted` (``solver.backend: interpreted``).
+The integrator object that drives it is :class:`spacecraft_sim.solver.newmark.Newmark`.
 
-Differences from the numpy path are in *how*, not *what*:
+Per step (:func:`newmark_step`), with the increment dq = q_(n+1) - q_n and
+mu = beta h^2 lambda as unknowns (the paper's reduction of Eq. 43, beta = 1/4, gamma = 1/2):
 
-* no Python per step: :func:`advance` runs the stepping loop (equal steps <= dt landing on
-  the target, step halving on a failed Newton solve, the between-step ``accept`` work:
-  angle unwrapping, latch engagement and latch-time interpolation) inside numba;
-* sparse assembly: the angle gradients touch <= 8 coordinates each, M and the bending
-  matrix are CSR, the ANCF element loop writes its 8 x 8 tangents directly;
-* the iteration matrix, assembled in a fixed symmetric ordering (reverse Cuthill-McKee of
-  its structural pattern, ``fast_model.py``), is factored by a banded LU with partial
-  pivoting (``kl``/``ku`` from the pattern; ``kl = ku = N - 1`` is a dense LU);
-* optional modified Newton (``reuse > 0``): the factorisation is kept across iterations and
-  steps and refreshed when it is ``reuse`` steps old, when h changes by more than 0.1 %,
-  when a latch engages or an engaged latch's stop closes or opens, or when an iteration contracts the update by less than
-  ``RHO_REFRESH`` (then the matrix is rebuilt at the current iterate); a step that needed
-  more than ``ITER_STALE`` iterations has the next step start with a fresh matrix. The
-  convergence test is the numpy one (|dx| <= tol (1 + |q|)), so the accepted state solves
-  the same nonlinear equations to the same tolerance; only the path differs. A step that
-  fails with a kept matrix is retried at the same h with full Newton before it is halved.
-  (Accepting
-  earlier on the simplified-Newton error estimate eta |dx| of Hairer & Wanner was tried and
-  dropped: a position error e becomes an acceleration error e / (beta h^2) ~ 1e8 e that the
-  next steps integrate, and the rigid model drifted by 1e-5 rad in 3 s.)
+    a_(n+1) = (dq - h v_n - h^2 (1/2 - beta) a_n) / (beta h^2)
+    v_(n+1) = v_n + h ((1 - gamma) a_n + gamma a_(n+1))
+    r = [beta h^2 (M a - Q) + Phi_q^T mu; Phi] = 0,
+    J = [[M + beta h^2 (H_lambda - Q_q) - gamma h Q_v, Phi_q^T], [Phi_q, 0]],
 
-Numba caches compiled code (``cache=True``) in the directory ``numba_cache.py`` keys by the
-content of all kernel sources (numba itself would only notice edits of this file).
+Newton stopping when |dx| <= tol (1 + |q_n|)_inf. The first iterate is the predictor
+a_(n+1) ~ a_(n-1) + a_n - a_(n-2) (``ap`` = [a_(n-1), a_(n-2)]): it follows the trapezoidal
+rule's undamped alternating mode a_(n+1) = -a_n of the constraint-reaction directions, which
+leaves q and v untouched and which the plain predictor a_n would miss by twice its
+amplitude at every step.
+
+The iteration matrix is assembled in the fixed band ordering of ``P.pos`` and factored by
+:func:`banded.band_lu`. Modified Newton (``reuse > 0``) keeps the factors across iterations
+and steps and refreshes them when they are ``reuse`` steps old, when h changes by more than
+``H_CHANGE``, when the latch/contact signature changes (a latch engages, an engaged latch's
+stop closes or opens, a clearance joint enters or leaves contact), or when an iteration
+contracts the update by less than ``RHO_REFRESH`` (then at the current iterate); a step that
+needed more than ``ITER_STALE`` iterations has the next one start with fresh factors. The
+convergence test is that of full Newton, so the accepted state solves the same equations to
+the same tolerance. A step that fails with kept factors is retried at the same h with full
+Newton before it is halved (at most ``MAX_HALVINGS`` times).
+
+Step control: :func:`advance` takes equal steps no longer than dt that land on the target;
+:func:`advance_controlled` takes the steps of the local-error control of
+:mod:`spacecraft_sim.solver.step_control` (error estimate of Zienkiewicz & Xie on the
+clearance joints' eccentricities, PI controller of Hairer & Wanner II, Sec. IV.2).
+
+After each accepted step :func:`_accept` unwraps the joint angles and the hub yaw onto the
+references ``theta_ref``, ``yaw_ref``, records the clearance joints' onset state, engages
+latches whose angle reached the latch angle (latch time interpolated linearly in the step),
+and checks the state: status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (2),
+``PENETRATION`` (3: ``detail`` = [contact index, penetration]) or ``VELOCITY_VIOLATION``
+(4: ``detail`` = [-1, max |Phi_q v|]); ``t[0]`` is then the time reached.
+
+Arrays shared with the integrator (updated in place): ``t`` (1), ``q, v, a`` (n), ``lam``
+(m), ``ap`` (2, n), ``theta_ref`` (joints), ``yaw_ref`` (1), ``engaged`` (joints, bool),
+``latch_times`` (joints), ``LU`` (N, N), ``piv`` (N), ``meta`` = [have factors, their age in
+steps, their h, their latch signature, unused], ``counters`` = [steps, Newton iterations,
+factorisations, failed tries, linear solves, rejected steps], ``ctl`` = [next step,
+smallest accepted step, previous accepted step (0: none), previous error estimate],
+``detail`` (2).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numba import njit
 
+from spacecraft_sim.jit import jit
+from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, assemble,  # noqa: F401
+                                                     hub_yaw, joint_angles, make_work)
 from spacecraft_sim.solver.compiled.banded import band_lu, band_solve
 from spacecraft_sim.solver.compiled.contact import accept_contacts, add_contacts, contact_error
 from spacecraft_sim.solver.step_control import ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK
-from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, assemble, hub_yaw, joint_angles,  # noqa: F401
-                            make_work)
 
+OK, NEWTON_FAILED, NON_FINITE, PENETRATION, VELOCITY_VIOLATION = 0, 1, 2, 3, 4
+STEPS, ITERATIONS, FACTORIZATIONS, FAILED, SOLVES, REJECTED = range(6)
+N_COUNTERS = 6
 RHO_REFRESH = 0.25      # modified Newton: refresh the matrix if |dx_k| > RHO_REFRESH |dx_(k-1)|
-MAX_HALVINGS = 6        # as Simulation._step
+MAX_HALVINGS = 6        # a step that fails is halved at most this many times
 MAX_ITER_MODIFIED = 10  # modified Newton gives up after this many, then full Newton
 ITER_STALE = 3         # modified Newton: a step needing more iterations refreshes the matrix
 H_CHANGE = 1e-3         # relative step change that forces a refactorisation
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap, theta_ref,
                  yaw_ref, engaged, command, LU, piv, meta, counters):
-    """One Newmark-beta step of size h (newmark.NewmarkBeta.step); state arrays updated in
-    place on success. t, yaw_ref, command: 1-element arrays / float.
-    meta = [have factors, age in steps, h of the factors, latch signature, eta of the
-    modified-Newton error estimate (start 1)]; counters =
-    [steps, iterations, factorisations, failed steps, linear solves]. Returns iterations
-    (> 0) on success, -iterations on failure."""
+    """One Newmark-beta step of size h from the state (t, q, v, a, lam, ap); the state is
+    updated in place on success only. Returns the Newton iterations (> 0) on success,
+    -iterations on failure (no convergence, singular matrix or non-finite update)."""
     n, m = P.n, P.m
     N = n + m
     bh2 = beta * h * h
     gh = gamma * h
-    # unknown: the increment dq = q_(n+1) - q_n (as newmark.py: no digits lost to |q|)
+    # unknown: the increment dq = q_(n+1) - q_n (no digits lost to |q| ~ 1 m)
     base, v_base, dq, mu = W.base, W.v_base, W.dq, W.mu
     for i in range(n):
         base[i] = h * v[i] + h * h * (0.5 - beta) * a[i]
         v_base[i] = v[i] + h * (1.0 - gamma) * a[i]
-        dq[i] = base[i] + bh2 * (ap[0, i] + a[i] - ap[1, i])     # predictor (newmark.py)
+        dq[i] = base[i] + bh2 * (ap[0, i] + a[i] - ap[1, i])     # predictor
     for i in range(m):
         mu[i] = bh2 * lam[i]
     qscale = 0.0
@@ -109,18 +128,18 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
         fresh = refactor
         if refactor:
             ok = band_lu(LU, P.kl, P.ku, piv)
-            counters[2] += 1
+            counters[FACTORIZATIONS] += 1
             if not ok:
                 meta[0] = 0.0
-                counters[3] += 1
-                counters[1] += it
+                counters[FAILED] += 1
+                counters[ITERATIONS] += it
                 return -it
             meta[0], meta[1], meta[2], meta[3] = 1.0, 0.0, h, sig
             refactor = False
         for i in range(N):
             rp[P.pos[i]] = -r[i]
         band_solve(LU, P.kl, P.ku, piv, rp)
-        counters[4] += 1
+        counters[SOLVES] += 1
         nrm = 0.0
         finite = True
         for i in range(n):
@@ -135,8 +154,8 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
                 finite = False
         if not finite:
             meta[0] = 0.0
-            counters[3] += 1
-            counters[1] += it
+            counters[FAILED] += 1
+            counters[ITERATIONS] += it
             return -it
         converged = nrm <= tol * (1.0 + qscale)
         if converged:
@@ -153,22 +172,23 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             meta[1] += 1.0
             if it > ITER_STALE:
                 meta[1] = max(meta[1], float(reuse))     # stale: refactor at the next step
-            counters[0] += 1
-            counters[1] += it
+            counters[STEPS] += 1
+            counters[ITERATIONS] += it
             return it
         if reuse > 0 and not fresh and nrm > RHO_REFRESH * prev:
             refactor = True
         prev = nrm
     meta[0] = 0.0
-    counters[3] += 1
-    counters[1] += max_iter
+    counters[FAILED] += 1
+    counters[ITERATIONS] += max_iter
     return -max_iter
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap, theta_ref,
               yaw_ref, engaged, command, LU, piv, meta, counters):
-    """newmark_step; with a kept matrix (reuse > 0) a failure is retried with full Newton."""
+    """:func:`newmark_step`; with kept factors (reuse > 0) a failure is retried with full
+    Newton. True on success."""
     if newmark_step(P, W, h, beta, gamma, tol, min(max_iter, MAX_ITER_MODIFIED) if reuse > 0
                     else max_iter, reuse, t, q, v, a, lam, ap, theta_ref, yaw_ref, engaged,
                     command, LU, piv, meta, counters) > 0:
@@ -178,11 +198,11 @@ def _try_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap, t
                                       counters) > 0
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def generalized_force(P, W, q, v, theta_ref, yaw_ref, engaged, command, J, out):
     """Q(q, v) into out (n): the residual of :func:`assemble` at a = 0, mu = 0, bh2 = 1 is
-    [-Q; Phi], plus the clearance contacts (their state as of the last accepted step).
-    J (the iteration-matrix buffer) is not touched: no tangents are assembled."""
+    [-Q; Phi], plus the clearance contacts (their onset state as of the last accepted
+    step). J (the iteration-matrix buffer) is not touched: no tangents are assembled."""
     n = P.n
     W.an[:] = 0.0
     W.mu[:] = 0.0
@@ -194,10 +214,10 @@ def generalized_force(P, W, q, v, theta_ref, yaw_ref, engaged, command, J, out):
         out[i] = -W.r[i]
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def velocity_violation(P, q, v):
-    """simulation.velocity_violation: max |Phi_q v| [m/s] over the rigid-length rows (divided
-    by 2 l) and the linear joint rows."""
+    """max |Phi_q v| [m/s]: the rigid-length rows |q_j - q_i|^2 - l^2 divided by 2 l, the
+    linear ideal-joint rows as they are."""
     worst = 0.0
     for row in range(len(P.rig_l2)):
         w = 0.0
@@ -213,26 +233,25 @@ def velocity_violation(P, q, v):
     return worst
 
 
-@njit(cache=True, error_model='numpy')
-def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times):
-    """SpacecraftModel.accept + the checks of Simulation._step after an accepted step of h:
-    0 ok, 2 non-finite state, 3 penetration beyond P.max_pen (W.cJ[0, 0] = joint index),
-    4 velocity constraint violation beyond P.max_vv (W.cJ[0, 1] = its value)."""
+@jit
+def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times, detail):
+    """The bookkeeping and checks after an accepted step of h (see the module docstring);
+    returns the status."""
     for i in range(len(q)):
         if not np.isfinite(q[i]):
-            return 2
+            return NON_FINITE
     vv = velocity_violation(P, q, v)
     if vv > P.max_vv:
-        W.cJ[0, 1] = vv
-        return 4
+        detail[0], detail[1] = -1.0, vv
+        return VELOCITY_VIOLATION
     theta_new = W.theta_new
     joint_angles(P, q, theta_ref, theta_new)
     yaw_ref[0] = hub_yaw(P, q, yaw_ref[0])
     if P.cl_pos.shape[0] > 0:
         worst, deepest = accept_contacts(P, W, q, v)
         if deepest > P.max_pen:
-            W.cJ[0, 0] = worst
-            return 3
+            detail[0], detail[1] = float(worst), deepest
+            return PENETRATION
     for k in range(len(theta_ref)):
         if not engaged[k] and theta_new[k] >= P.lat_angle[k]:
             engaged[k] = True
@@ -240,21 +259,22 @@ def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times):
             frac = (P.lat_angle[k] - th0) / (th1 - th0) if th1 != th0 else 1.0
             latch_times[k] = t[0] - h + h * min(max(frac, 0.0), 1.0)
         theta_ref[k] = theta_new[k]
-    return 0
+    return OK
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap,
-            theta_ref, yaw_ref, engaged, command, latch_times, LU, piv, meta, counters):
-    """Simulation.advance + Simulation._step + SpacecraftModel.accept in one loop.
-    Returns 0 on success, 1 if a step failed after MAX_HALVINGS halvings, 2 if the state
-    went non-finite, 3 if a penetration exceeded P.max_pen, 4 if the velocity constraint
-    violation exceeded P.max_vv; t[0] is then the time reached."""
+            theta_ref, yaw_ref, engaged, command, latch_times, LU, piv, meta, counters, ctl,
+            detail):
+    """Fixed-step advance to t_target: equal steps no longer than dt that land on it, each
+    halved on a Newton failure. A remainder below 1e-6 dt (round-off of the time sum) is
+    absorbed by snapping the clock: a step that short would divide by beta h^2 ~ 1e-23.
+    Returns the status (module docstring)."""
     remaining = t_target - t[0]
     if remaining <= 1e-6 * dt:
         if remaining > 0.0:
             t[0] = t_target
-        return 0
+        return OK
     while remaining > 1e-6 * dt:
         n_steps = max(1, math.ceil(remaining / dt - 1e-6))
         h = remaining / n_steps
@@ -266,26 +286,27 @@ def advance(P, W, t_target, dt, beta, gamma, tol, max_iter, reuse, t, q, v, a, l
                 break
             h /= 2.0
         if not ok:
-            return 1
-        status = _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times)
-        if status != 0:
+            return NEWTON_FAILED
+        status = _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times, detail)
+        if status != OK:
             return status
+        ctl[1] = min(ctl[1], h)
         remaining = t_target - t[0]
     t[0] = t_target
-    return 0
+    return OK
 
 
-
-
-@njit(cache=True, error_model='numpy')
+@jit
 def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, max_iter, reuse,
                        t, q, v, a, lam, ap, theta_ref, yaw_ref, engaged, command, latch_times,
-                       LU, piv, meta, counters, ctl):
-    """stepping.ErrorControlledStepper.advance + Simulation._step in one loop: local-error
-    control on the clearance joints' eccentricities (see stepping.py).
-    ctl = [next step, rejected steps, smallest step, previous step (0: none), previous
-    error estimate]; a_(n-1) of the error estimate is ap[0] (the predictor history) as it
-    was before the try; returns as :func:`advance`."""
+                       LU, piv, meta, counters, ctl, detail):
+    """Error-controlled advance to t_target (:mod:`spacecraft_sim.solver.step_control`): a
+    try whose error estimate exceeds err_tol is undone and retried shorter; an accepted
+    step proposes the next by the PI controller, within [h_min, h_max] (a step at h_min is
+    accepted regardless). The step is cut to land on t_target (split in two if the
+    remainder is below 2 h; such a truncated step does not shrink the proposal). A Newton
+    failure halves the step. a_(n-1) of the estimate is ap[0] before the try. Returns the
+    status (module docstring)."""
     h_min = min(h_min, h_max)
     eps = 1e-6 * h_max
     while t_target - t[0] > eps:
@@ -299,7 +320,7 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
         propose = -1.0
         for _ in range(MAX_HALVINGS + 1):
             hh = h                           # a Newton failure halves h, not hh
-            while True:                      # ErrorControlledStepper.step
+            while True:                      # tries at hh, shrinking on a large error
                 W.s_q[:] = q
                 W.s_v[:] = v
                 W.s_a[:] = a
@@ -310,15 +331,15 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
                                  ap, theta_ref, yaw_ref, engaged, command, LU, piv, meta,
                                  counters):
                     break
-                err = contact_error(P, W.s_ap[0], ctl[3], W.s_a, a, hh)
+                err = contact_error(P, W.s_ap[0], ctl[2], W.s_a, a, hh)
                 ratio = SAFETY * (err_tol / err) ** (1.0 / 3.0) if err > 0.0 else GROW
                 if err <= err_tol or hh <= h_min * (1.0 + 1e-9):
-                    e_n = max(err, ERR_FLOOR * err_tol)          # ErrorControlledStepper.pi_factor
-                    pi = SAFETY * (err_tol / e_n) ** K_I * (ctl[4] / e_n) ** K_P
-                    ctl[4] = e_n
+                    e_n = max(err, ERR_FLOOR * err_tol)          # PI control
+                    pi = SAFETY * (err_tol / e_n) ** K_I * (ctl[3] / e_n) ** K_P
+                    ctl[3] = e_n
                     propose = min(h_max, max(h_min, hh * min(GROW, max(SHRINK, pi))))
-                    ctl[2] = min(ctl[2], hh)
-                    ctl[3] = hh
+                    ctl[1] = min(ctl[1], hh)
+                    ctl[2] = hh
                     break
                 t[0] = t0
                 q[:] = W.s_q
@@ -326,18 +347,18 @@ def advance_controlled(P, W, t_target, h_max, err_tol, h_min, beta, gamma, tol, 
                 a[:] = W.s_a
                 lam[:] = W.s_lam
                 ap[:] = W.s_ap
-                counters[0] -= 1
-                ctl[1] += 1.0
+                counters[STEPS] -= 1         # the try is undone: not a step
+                counters[REJECTED] += 1
                 hh = max(h_min, hh * max(SHRINK, min(ratio, 0.9)))
             if propose > 0.0:
                 h = hh
                 break
             h /= 2.0
         if propose <= 0.0:
-            return 1
-        status = _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times)
-        if status != 0:
+            return NEWTON_FAILED
+        status = _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times, detail)
+        if status != OK:
             return status
         ctl[0] = max(propose, ctl[0]) if truncated else propose
     t[0] = t_target
-    return 0
+    return OK
