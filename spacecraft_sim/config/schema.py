@@ -65,13 +65,13 @@ PARAMS: tuple[Param, ...] = (
     _p('output_period', float, 0.01, 's', 'sampling period of offline output rows',
        0.0, 10.0, low_open=True),
     _p('solver.backend', str, 'numba', '-',
-       'stepping code: numba (compiled fast path; falls back to numpy, with a logged notice, '
-       'for panel damping or without numba) or numpy (the reference implementation)',
-       choices=('numba', 'numpy')),
+       'step loop: numba (compiled; runs interpreted, with a logged notice, when numba is not '
+       'installed) or interpreted (the same code uncompiled: slow, for debugging)',
+       choices=('numba', 'interpreted')),
     _p('solver.jacobian_reuse', int, 0, 'steps',
-       'numba backend: modified Newton keeps the factored iteration matrix for up to this many '
+       'modified Newton keeps the factored iteration matrix for up to this many '
        'steps (refreshed early on slow contraction, a step-size change or a latch engagement); '
-       '0 = full Newton (a new matrix every iteration, as the numpy backend)', 0, 100000),
+       '0 = full Newton (a new matrix every iteration)', 0, 100000),
     _p('solver.tolerance', float, 1e-10, 'm', 'Newton convergence bound on the position update',
        0.0, 1e-3, low_open=True),
     _p('solver.max_iterations', int, 25, '-', 'Newton iterations per step before the step is cut',
