@@ -1,4 +1,5 @@
-"""The numba fast path (solver.backend = numba) against the numpy reference path.
+"""The step loop (solver.backend numba, and interpreted) against the numpy reference
+integrator (test/reference/numpy_integrator.py).
 
 With full Newton (solver.jacobian_reuse = 0) both run the same equations, Newton iteration
 and stepping rule; only the order of floating-point operations differs. Positions, joint
@@ -12,10 +13,11 @@ import pytest
 
 numba = pytest.importorskip('numba')
 
+from numpy_integrator import ReferenceIntegrator, reference_simulation  # noqa: E402
 from spacecraft_sim.config import load_config  # noqa: E402
-from spacecraft_sim.solver.fast import FastNewmark, warm_up  # noqa: E402
-from spacecraft_sim.solver.newmark import NewmarkBeta  # noqa: E402
+from spacecraft_sim.model.spacecraft import SpacecraftModel  # noqa: E402
 from spacecraft_sim.simulation import Simulation  # noqa: E402
+from spacecraft_sim.solver import Newmark, Options, warm_up  # noqa: E402
 
 # stiff springs and small latch angles: both latches engage within 0.2 s
 LATCH_SOON = {'latch.angle_1': 0.05, 'latch.angle': 0.08, 'spring.stiffness_1': 40.0,
@@ -29,11 +31,9 @@ def compiled():
 
 def pair(scenario, overrides, t_end, sample=0.01, reuse=0):
     out = {}
-    for backend in ('numpy', 'numba'):
-        cfg = load_config(f'config/{scenario}.yaml', {**overrides, 'solver.backend': backend,
-                                                      'solver.jacobian_reuse': reuse})
-        sim = Simulation(cfg)
-        assert isinstance(sim.solver, FastNewmark) == (backend == 'numba')
+    cfg = load_config(f'config/{scenario}.yaml', {**overrides, 'solver.jacobian_reuse': reuse})
+    for backend, sim in (('numpy', reference_simulation(cfg)), ('numba', Simulation(cfg))):
+        assert isinstance(sim.solver, Newmark) == (backend == 'numba')
         rows = []
         for i in range(1, int(round(t_end / sample)) + 1):
             sim.advance(i * sample)
@@ -56,18 +56,18 @@ def assert_same(out):
 
 
 @pytest.mark.parametrize('scenario', ['rigid_ideal', 'flexible_ideal'])
-def test_full_newton_matches_numpy(scenario):
+def test_full_newton_matches_the_reference(scenario):
     assert_same(pair(scenario, {}, 0.2))
 
 
-def test_matches_numpy_through_latch_engagement():
+def test_matches_the_reference_through_latch_engagement():
     out = pair('rigid_ideal', LATCH_SOON, 0.2)
     sim = out['numba'][0]
     assert sim.model.latches.engaged.all(), sim.latch_times
     assert_same(out)
 
 
-def test_flexible_latch_impacts_match_numpy():
+def test_flexible_latch_impacts_match_the_reference():
     # The flexible panels whip into both stops within 15 ms and chatter there (Newton even
     # halves steps): round-off differences grow through the impacts, so 1e-12 holds up to
     # the engagements and 1e-7 over the chatter that follows.
@@ -81,12 +81,10 @@ def test_flexible_latch_impacts_match_numpy():
     assert s0.solver.n_steps == s1.solver.n_steps
 
 
-def test_pd_control_and_hub_command_match_numpy():
+def test_pd_control_and_hub_command_match_the_reference():
     out = {}
-    for backend in ('numpy', 'numba'):
-        cfg = load_config('config/rigid_ideal.yaml', {'control.mode': 'pd',
-                                                      'solver.backend': backend})
-        sim = Simulation(cfg)
+    cfg = load_config('config/rigid_ideal.yaml', {'control.mode': 'pd'})
+    for backend, sim in (('numpy', reference_simulation(cfg)), ('numba', Simulation(cfg))):
         sim.advance(0.05)
         sim.set_hub_torque(2.0)
         sim.advance(0.1)
@@ -95,22 +93,11 @@ def test_pd_control_and_hub_command_match_numpy():
     assert abs(out['numpy'].model.yaw_ref - out['numba'].model.yaw_ref) <= 1e-12
 
 
-def test_single_step_interface_matches_numpy():
-    cfg = load_config('config/flexible_ideal.yaml', {'solver.backend': 'numba'})
-    a, b = Simulation(cfg), Simulation(cfg.replace(**{'solver.backend': 'numpy'}))
-    for _ in range(20):
-        ra, rb = a.solver.step(2e-4), b.solver.step(2e-4)
-        assert ra.success and rb.success and ra.iterations == rb.iterations
-        a.model.accept(a.solver.t, a.solver.q, a.solver.v)
-        b.model.accept(b.solver.t, b.solver.q, b.solver.v)
-    assert np.max(np.abs(a.solver.q - b.solver.q)) <= 1e-13
-
-
 @pytest.mark.parametrize('scenario', ['rigid_ideal', 'flexible_ideal'])
 def test_modified_newton_stays_on_the_full_newton_solution(scenario):
     res = {}
     for reuse in (0, 50):
-        cfg = load_config(f'config/{scenario}.yaml', {**LATCH_SOON, 'solver.backend': 'numba',
+        cfg = load_config(f'config/{scenario}.yaml', {**LATCH_SOON,
                                                       'solver.jacobian_reuse': reuse})
         sim = Simulation(cfg)
         sim.advance(0.3)
@@ -123,24 +110,26 @@ def test_modified_newton_stays_on_the_full_newton_solution(scenario):
 
 
 @pytest.mark.parametrize('scenario, t_end', [('rigid_ideal', 0.05), ('flexible_clearance', 0.3)])
-def test_outputs_work_on_the_fast_path(scenario, t_end):
-    """At one state, every output of the numba solver (the reactions of the consistent
-    solve use Q from the compiled assembly) equals that of a numpy NewmarkBeta on the same
-    model; attitude() is model.angles/yaw."""
-    cfg = load_config(f'config/{scenario}.yaml', {'solver.backend': 'numba'})
+def test_outputs_work_on_the_compiled_path(scenario, t_end):
+    """At one state, every output of the compiled integrator (the reactions of the
+    consistent solve use Q from the compiled assembly) equals that of the numpy reference
+    integrator on the same model and state; attitude() is model.angles/yaw. With
+    clearance joints the state is one in contact with a normal force above 1 N."""
+    cfg = load_config(f'config/{scenario}.yaml')
     sim = Simulation(cfg)
     sim.advance(t_end)
-    while sim.model.contacts and not any(c.penetration > 0.0 for c in sim.model.contacts):
-        sim.advance(sim.t + 0.001)          # stop at a state in contact
+    while sim.model.contacts and not any(c.normal_force > 1.0 for c in sim.model.contacts):
+        assert sim.t < t_end + 1.0, 'no contact force above 1 N within 1 s'
+        sim.advance(sim.t + 2e-4)           # stop at a state in contact
     fast = sim.solver
     o = sim.outputs()
     a_fast, lam_fast = fast.consistent_acceleration()
-    sim.solver = NewmarkBeta(sim.model, fast.t, fast.q, fast.v)
-    r = sim.outputs()
-    a_ref, lam_ref = sim.solver.consistent_acceleration()
-    sim.solver = fast
+    ref = ReferenceIntegrator(sim.model, fast.options)
+    ref.t, ref.q, ref.v, ref.latch_times[:] = fast.t, fast.q, fast.v, fast.latch_times
+    r = Simulation(cfg, integrator=ref).outputs()
+    a_ref, lam_ref = ref.consistent_acceleration()
     for name in ('t', 'x', 'y', 'yaw', 'vx', 'vy', 'yaw_rate', 'theta', 'theta_rate',
-                 'joint_torque', 'ccl_torque', 'energy'):
+                 'joint_torque', 'ccl_torque', 'energy', 'latch_times'):
         np.testing.assert_array_equal(getattr(o, name), getattr(r, name), err_msg=name)
     scale = 1.0 + np.max(np.abs(r.hub_force))
     assert np.max(np.abs(o.hub_force - r.hub_force)) <= 1e-9 * scale
@@ -152,29 +141,19 @@ def test_outputs_work_on_the_fast_path(scenario, t_end):
     np.testing.assert_allclose(theta, sim.model.angles(fast.q), rtol=0, atol=1e-12)
     assert abs(yaw - sim.model.yaw(fast.q)) <= 1e-12
     if scenario == 'flexible_clearance':
-        assert np.max(np.abs(r.contact_force)) > 1.0      # the contact forces were exercised
-
-
-def test_unsupported_configurations_fall_back_to_numpy(caplog):
-    damped = load_config('config/flexible_ideal.yaml', {'solver.backend': 'numba',
-                                                        'panels.damping': 1e-4})
-    with caplog.at_level('WARNING'):
-        sim = Simulation(damped)
-    assert type(sim.solver) is NewmarkBeta
-    assert 'damping' in caplog.text
+        assert np.max(np.linalg.norm(r.contact_force, axis=1)) > 1.0   # forces exercised
 
 
 @pytest.mark.parametrize('scenario', ['rigid_clearance', 'flexible_clearance'])
-def test_clearance_contact_forces_and_jacobians_match_numpy(scenario):
-    """kernel_clearance.add_contacts against ClearanceJoint.add_forces (whose Jacobian
+def test_clearance_contact_forces_and_jacobians_match_the_model(scenario):
+    """compiled.contact.add_contacts against ClearanceJoint.add_forces (whose Jacobian
     test_clearance_joint.py checks by finite differences) at random states in contact,
     onset and sustained."""
     from spacecraft_sim.solver.compiled import contact as kernel_clearance
     from spacecraft_sim.solver.compiled import loop as kernels
-    from spacecraft_sim.solver.fast import build_arrays, contacts_to_arrays
-    cfg = load_config(f'config/{scenario}.yaml', {'solver.backend': 'numpy',
-                                                  'panels.elements': 2})
-    m = Simulation(cfg).model
+    from spacecraft_sim.solver.compiled.arrays import build_arrays, contacts_to_arrays
+    cfg = load_config(f'config/{scenario}.yaml', {'panels.elements': 2})
+    m = SpacecraftModel(cfg)
     P = build_arrays(m)
     W = kernels.make_work(m.n, m.n_constraints, len(P.ang_a), P.dir_idx.shape[0])
     N = m.n + m.n_constraints
@@ -208,8 +187,8 @@ def test_clearance_contact_forces_and_jacobians_match_numpy(scenario):
 
 
 @pytest.mark.parametrize('scenario', ['rigid_clearance', 'flexible_clearance'])
-def test_clearance_runs_match_numpy(scenario):
-    """Error-controlled stepping through clearance impacts, both backends. Round-off
+def test_clearance_runs_match_the_reference(scenario):
+    """Error-controlled stepping through clearance impacts, compiled and reference. Round-off
     differences are amplified at every impact (the rattle of a journal in its clearance is
     sensitive to its initial state in any integrator), so the runs agree to 1e-12 only
     through the first impacts and to 1e-6 over 0.1 s, with the same steps, rejected
@@ -220,7 +199,7 @@ def test_clearance_runs_match_numpy(scenario):
     assert np.max(np.abs(r0[before] - r1[before])) <= 1e-12
     assert np.max(np.abs(r0 - r1)) <= 1e-6
     assert s0.solver.n_steps == s1.solver.n_steps
-    assert s0.stepper.n_rejected == s1.stepper.n_rejected > 0
+    assert s0.solver.n_rejected == s1.solver.n_rejected > 0
     assert [c.n_impacts for c in s0.model.contacts] == [c.n_impacts for c in s1.model.contacts]
     assert all(c.n_impacts >= 1 for c in s1.model.contacts)   # every joint struck
     # peak forces: over the first impacts (0.04 s), before round-off has grown; later
@@ -231,21 +210,36 @@ def test_clearance_runs_match_numpy(scenario):
     np.testing.assert_allclose(f0.peak_contact_force, f1.peak_contact_force, rtol=1e-8)
 
 
-def test_longer_chains_match_numpy():
+def test_longer_chains_match_the_reference():
     assert_same(pair('rigid_ideal', {'panels.count': 4}, 0.1))
     assert_same(pair('flexible_ideal', {'panels.count': 3, 'panels.elements': 2}, 0.05))
 
 
-def test_python_step_control_over_the_numba_step_matches_the_compiled_loop():
-    """stepping.ErrorControlledStepper driving FastNewmark.step (which updates its arrays in
-    place: the stepper must snapshot copies) takes the steps of kernels.advance_controlled."""
-    cfg = load_config('config/rigid_clearance.yaml', {'solver.backend': 'numba'})
-    compiled, stepped = Simulation(cfg), Simulation(cfg)
-    # through the first impacts and the first rejected try; the two error estimates (numpy,
-    # numba) differ in round-off, which the impacts amplify (6e-15 m at 0.15 s, 2e-13 at
-    # 0.17 s, 8e-9 at 0.2 s with equal step, rejection and iteration counts throughout)
-    compiled.advance(0.15)
-    stepped.stepper.advance(stepped, 0.15)
-    assert compiled.stepper.n_rejected == stepped.stepper.n_rejected > 0
-    assert compiled.solver.n_steps == stepped.solver.n_steps
-    assert np.max(np.abs(compiled.solver.q - stepped.solver.q)) <= 1e-12
+@pytest.mark.parametrize('scenario', ['rigid_ideal', 'flexible_ideal', 'rigid_clearance',
+                                      'flexible_clearance'])
+@pytest.mark.parametrize('reuse', [0, 5])
+def test_interpreted_backend_is_the_compiled_loop(scenario, reuse):
+    """solver.backend: interpreted runs the same functions uncompiled: over the first
+    steps (with a hub command) the state, counters and step control agree with the
+    compiled run to 1e-12."""
+    over = {'panels.elements': 1, 'solver.jacobian_reuse': reuse, 'control.mode': 'pd'}
+    cfg = load_config(f'config/{scenario}.yaml', over)
+    runs = []
+    for backend in ('numba', 'interpreted'):
+        sim = Simulation(cfg.replace(**{'solver.backend': backend}))
+        sim.advance(4 * cfg['dt'])
+        sim.set_hub_torque(2.0)
+        sim.advance(8 * cfg['dt'])
+        runs.append(sim)
+    c, i = runs
+    assert c.solver.options.backend == 'numba' and i.solver.options.backend == 'interpreted'
+    assert c.stats()['steps'] >= 8
+    for name in ('q', 'v', 'a', 'lam', 'a_pred'):
+        x, y = getattr(c.solver, name), getattr(i.solver, name)
+        assert np.max(np.abs(x - y)) <= 1e-12 * (1.0 + np.max(np.abs(x))), name
+    for k in ('steps', 'newton_iterations', 'factorizations', 'failed_steps',
+              'linear_solves', 'rejected_steps', 'smallest_step'):
+        assert c.stats()[k] == i.stats()[k], k
+    assert c.t == i.t
+    np.testing.assert_array_equal(c.model.latches.engaged, i.model.latches.engaged)
+    assert abs(c.model.yaw_ref - i.model.yaw_ref) <= 1e-12
