@@ -16,6 +16,7 @@ installed) runs the same functions uncompiled (:func:`spacecraft_sim.jit.interpr
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 
@@ -33,14 +34,15 @@ log = logging.getLogger(__name__)
 _ENTRY_POINTS = ('advance', 'advance_controlled', 'generalized_force')
 
 
-def _kernels(backend: str) -> dict:
+def _kernels(backend: str) -> tuple[dict, bool]:
+    """The entry points of the step loop, and whether they run interpreted."""
     if backend == 'numba' and not jit.available():
         log.warning('solver.backend = numba: numba is not installed; running the step loop '
                     'interpreted (slow)')
         backend = 'interpreted'
     if backend == 'interpreted':
-        return {name: jit.interpreted(getattr(loop, name)) for name in _ENTRY_POINTS}
-    return {name: getattr(loop, name) for name in _ENTRY_POINTS}
+        return {name: jit.interpreted(getattr(loop, name)) for name in _ENTRY_POINTS}, True
+    return {name: getattr(loop, name) for name in _ENTRY_POINTS}, False
 
 
 def _check_supported(cfg) -> None:
@@ -58,7 +60,10 @@ class Newmark(Integrator):
         super().__init__(model, options)
         _check_supported(model.cfg)
         o = options
-        self._k = _kernels(o.backend)
+        self._k, interpreted = _kernels(o.backend)
+        # numba's error model 'numpy': inf/nan arithmetic is silent, as compiled
+        self._quiet = (lambda: np.errstate(all='ignore')) if interpreted else \
+            contextlib.nullcontext
         reuse = int(o.jacobian_reuse)
         pos, kl, ku = band_ordering(matrix_pattern(model, reuse == 0), o.ordering)
         self.P = build_arrays(model, pos, kl, ku, coupled=reuse == 0)._replace(
@@ -104,9 +109,10 @@ class Newmark(Integrator):
         """Q(q, v) from the compiled assembly (no tangents)."""
         m = self.model
         out = np.zeros(self.n)
-        self._k['generalized_force'](self.P, self.W, self._q, self._v, m.theta_ref,
-                                     float(self._yaw[0]), m.latches.engaged,
-                                     float(m.hub_torque.command), self._LU, out)
+        with self._quiet():
+            self._k['generalized_force'](self.P, self.W, self._q, self._v, m.theta_ref,
+                                         float(self._yaw[0]), m.latches.engaged,
+                                         float(m.hub_torque.command), self._LU, out)
         return out
 
     def _advance(self, t_target: float):
@@ -115,11 +121,12 @@ class Newmark(Integrator):
                 self._tt, self._q, self._v, self._a, self._lam, self._ap, m.theta_ref,
                 self._yaw, m.latches.engaged, float(m.hub_torque.command), self.latch_times,
                 self._LU, self._piv, self._meta, self.counters, self._ctl, self._detail)
-        if o.step_control == 'error':
-            code = self._k['advance_controlled'](P, self.W, t_target, o.dt, o.error_tolerance,
-                                                 o.min_step, *args)
-        else:
-            code = self._k['advance'](P, self.W, t_target, o.dt, *args)
+        with self._quiet():
+            if o.step_control == 'error':
+                code = self._k['advance_controlled'](P, self.W, t_target, o.dt,
+                                                     o.error_tolerance, o.min_step, *args)
+            else:
+                code = self._k['advance'](P, self.W, t_target, o.dt, *args)
         m.yaw_ref = float(self._yaw[0])
         contacts_from_arrays(m, P.cl_state, P.cl_out)
         joint = value = None

@@ -127,4 +127,4 @@ def test_24s_run_latches_both_joints(name):
     assert L * 24.0 / sim.cfg['hub.inertia'] < 1e-5, L
     print(name, 'latch', o.latch_times, 'yaw', o.yaw, 'pen', pen,
           'peak', sim.peak_contact_force, 'impacts', [c.n_impacts for c in sim.model.contacts],
-          sim.stats(), sim.stepper.stats())
+          sim.stats())

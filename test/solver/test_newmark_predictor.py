@@ -1,4 +1,5 @@
-"""The trapezoidal rule's alternating mode and the Newton predictor (newmark.py).
+"""The trapezoidal rule's alternating mode and the Newton predictor (compiled/loop.py; and
+the numpy reference integrator).
 
 An acceleration component A = M^-1 Phi_q^T mu with the multiplier change -mu satisfies the
 equations of motion at every step with the opposite sign at the next (a_(n+1) = -a_n), and
@@ -8,6 +9,7 @@ a_(n-1) + a_n - a_(n-2) follows it, where a_n would miss by 2 |A| every step."""
 import numpy as np
 import pytest
 
+from numpy_integrator import reference_simulation
 from spacecraft_sim.config import load_config
 from spacecraft_sim.simulation import Simulation
 
@@ -15,7 +17,8 @@ AMPLITUDE = 1e3          # m/s^2, against ~0.07 m/s^2 of the deployment itself
 
 
 def run(backend, inject, t_end=0.5):
-    sim = Simulation(load_config('config/rigid_ideal.yaml', {'solver.backend': backend}))
+    cfg = load_config('config/rigid_ideal.yaml')
+    sim = reference_simulation(cfg) if backend == 'numpy' else Simulation(cfg)
     s, m = sim.solver, sim.model
     if inject:
         _, Phi_q = m.constraints(s.q)

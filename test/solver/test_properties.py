@@ -4,7 +4,8 @@ constraints and conserve linear momentum when uncontrolled.
 Configurations are drawn inside the schema's ranges (every value is passed through
 ``config.validate``), in sub-ranges chosen for speed and sense: 1-3 panels, rigid or flexible
 with 1-3 elements, masses, inertias, densities and stiffnesses spread over decades, dt from
-0.5 to 2 ms, both solver backends; clearance joints (one random joint of the chain) in a
+0.5 to 2 ms, the compiled step loop or the numpy reference integrator
+(test/reference/numpy_integrator.py); clearance joints (one random joint of the chain) in a
 second test, on the compiled (numba) path only (see below). Each example runs 1 s of
 simulated time (from rest, control.mode none), sampled every 10 ms.
 
@@ -26,8 +27,8 @@ per example; 9 above 1 s; the slowest a 3-panel rigid chain, 1.2e5 steps in 15.8
 2-panel one, 8.8e4 steps in 7.4 s); worst violation 1e-14 m, worst |p|/p_scale 3e-11. The
 test draws 10 examples (typically 5-25 s) and runs in ``make test``. The numpy clearance
 path costs ~4 ms per step: a 1-panel rigid example took 34 s (7.8e3 steps) and the next drawn
-numpy example had not finished after 24 min, so the clearance examples use the numba
-backend; numpy/numba agreement through clearance impacts is test_backends.py's job.
+numpy example had not finished after 24 min, so the clearance examples use the compiled
+loop; numpy/compiled agreement through clearance impacts is test_backends.py's job.
 
 Finding (the last test; diagnosed, not fixed in the integrator, now stopped loudly by the
 runtime check solver.max_velocity_violation). Light panels (3 x 0.15 kg, I_p = 0.012 kg m^2 about the
@@ -57,7 +58,7 @@ inertia, which no schema range bounds) and with h (c = 0.012 at dt = 0.2 ms, 0.0
 at t = 24 s, growing ~0.3 per s). Remedies belong to the integrator (numerical damping of the
 alternating mode, projection of v onto Phi_q v = 0 after a step, or a predictor without a_n)
 or to a loud runtime check (h^2 |a| / 2 or |Phi_q v| beyond a bound -> SolverError). The
-check is in: after every step both backends compare max |Phi_q v| (rigid-length rows divided
+check is in: after every step both integrators compare max |Phi_q v| (rigid-length rows divided
 by 2 l, in m/s) with solver.max_velocity_violation = 5e-3 m/s and raise SolverError. Seen: the
 four reference scenarios stay below 9e-7 m/s over 24 s; drawn property examples reach up to
 ~1.1e-3 m/s after their latch impacts within their 1 s (with 1e-3 two of them tripped it);
@@ -89,12 +90,12 @@ from hypothesis import HealthCheck, Phase, given, settings, strategies as st
 from spacecraft_sim.config import validate
 from spacecraft_sim.config.schema import BY_NAME
 from spacecraft_sim.simulation import Simulation
+from numpy_integrator import reference_simulation
 
 DURATION, SAMPLE = 1.0, 0.01
 CLEARANCE_DURATION = DURATION  # s; numba path: ~0.1 s median, 16 s worst seen (module notes)
 VIOLATION_BOUND = 1e-8         # m
 MOMENTUM_REL, MOMENTUM_ABS = 1e-8, 1e-12
-BACKENDS = list(BY_NAME['solver.backend'].choices) if 'solver.backend' in BY_NAME else []
 MATERIALS = BY_NAME['joint_{k}.journal_material'].choices
 SEEN: list = []
 
@@ -132,9 +133,7 @@ def base_configs(draw) -> dict:
     if model == 'flexible':
         c['panels.elements'] = draw(st.integers(1, 3))
         c['panels.youngs_modulus'] = draw(decades(8, 11))
-    if BACKENDS:   # the numpy reference path is 5-20x slower: a third of the examples
-        c['solver.backend'] = draw(st.sampled_from(BACKENDS + [BACKENDS[0]] * (
-            2 if 'numba' == BACKENDS[0] else 0)))
+    c['reference'] = draw(st.sampled_from([True, False, False]))  # numpy reference: 5-20x slower
     return c
 
 
@@ -154,15 +153,16 @@ def clearance_configs(draw) -> dict:
         f'joint_{k}.v0': v0, f'joint_{k}.v1': v0 * draw(st.floats(2.0, 20.0)),
         'solver.error_tolerance': draw(decades(-8, -6.5)),
     })
-    if 'numba' in BACKENDS:    # the numpy clearance path is ~4 ms per step (module notes)
-        c['solver.backend'] = 'numba'
+    c['reference'] = False     # the numpy clearance path is ~4 ms per step (module notes)
     return c
 
 
 def check_run(values: dict, duration: float = DURATION) -> dict:
     t_wall = time.perf_counter()
+    values = dict(values)
+    reference = values.pop('reference', False)
     cfg = validate(values)                    # inside the schema's ranges, by construction
-    sim = Simulation(cfg)
+    sim = reference_simulation(cfg) if reference else Simulation(cfg)
     chain = sim.model.chain
     worst_violation, worst_p, t_max = 0.0, 0.0, 0.0
     n = int(round(duration / SAMPLE))
@@ -181,7 +181,7 @@ def check_run(values: dict, duration: float = DURATION) -> dict:
            'steps': sim.stats()['steps'], 'latched': int(np.sum(sim.model.latches.engaged)),
            'n': cfg.n_panels, 'model': cfg['panels.model'], 'wall': time.perf_counter() - t_wall}
     SEEN.append(out)
-    print(f"  {out['n']} x {out['model']:8} {cfg.get('solver.backend', '')}: {out['steps']} steps, "
+    print(f"  {out['n']} x {out['model']:8} {'numpy' if reference else 'numba'}: {out['steps']} steps, "
           f"{out['wall']:.1f} s, violation {out['violation']:.1e} m, |p|/p_scale {out['p_rel']:.1e}",
           flush=True)
     return out
@@ -229,7 +229,8 @@ def test_light_panels_on_default_stop_fail_loudly(backend):
     """The runaway above is stopped by the velocity-violation check with a SolverError that
     says why, while the joint angles are still physical (no silent garbage)."""
     from spacecraft_sim.simulation import SolverError
-    sim = Simulation(validate({**LIGHT_PANELS, 'solver.backend': backend}))
+    cfg = validate(LIGHT_PANELS)
+    sim = reference_simulation(cfg) if backend == 'numpy' else Simulation(cfg)
     with pytest.raises(SolverError, match='solver.max_velocity_violation') as err:
         for i in range(1, int(round(1.5 / SAMPLE)) + 1):
             sim.advance(i * SAMPLE)

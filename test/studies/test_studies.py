@@ -90,7 +90,8 @@ def test_redraw_from_saved(study_dir, tmp_path):
 
 def test_budget_truncates_honestly(tmp_path):
     """The wall budget interrupts even inside a sample (timer signal); what was sampled stays."""
-    run = studies.Run('rigid_ideal_numpy', 'config/rigid_ideal.yaml', (('solver.backend', 'numpy'),))
+    run = studies.Run('rigid_ideal_interpreted', 'config/rigid_ideal.yaml',
+                      (('solver.backend', 'interpreted'),))
     h = studies.simulate_run(run, 24.0, budget=4.0)
     assert h['truncated'] and h['error'] == ''
     assert 4.0 <= h['wall'] < 8.0
