@@ -47,7 +47,7 @@ def run(args: tuple) -> dict:
     from spacecraft_sim.simulation import Simulation
     cfg = load_config(os.path.join(ROOT, 'config', scenario + '.yaml'),
                       {'dt': dt, 'solver.error_tolerance': tol})
-    from spacecraft_sim.solver.fast import warm_up
+    from spacecraft_sim.solver import warm_up
     warm_up()                          # compile / load the kernels before the clock starts
     sim = Simulation(cfg)
     q = sim.solver.q
@@ -60,7 +60,7 @@ def run(args: tuple) -> dict:
     pen = np.zeros(nj)
     w0 = time.perf_counter()
     for i in range(1, n + 1):
-        sim.peak_contact_force[:] = 0.0
+        sim.solver.reset_peak_contact_force()
         sim.advance(i * SAMPLE)
         q = sim.solver.q
         t.append(sim.t)
@@ -92,8 +92,8 @@ def run(args: tuple) -> dict:
         'latch_stop_peak': peak[win, 1].max() if win.any() else np.nan,
         'peak_force': peak.max(axis=0), 'impacts': [c.n_impacts for c in sim.model.contacts],
         'contact_fraction': contact / T, 'max_penetration': pen,
-        'steps': st['steps'], 'rejected': sim.stepper.n_rejected if sim.stepper else 0,
-        'smallest_step': sim.stepper.h_smallest if sim.stepper else dt,
+        'steps': st['steps'], 'rejected': st['rejected_steps'],
+        'smallest_step': st['smallest_step'],
         'wall': wall, 'rtf': T / wall}
 
 

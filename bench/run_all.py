@@ -7,8 +7,9 @@ a fine-step reference run. Writes bench/results.md.
 
 Every run is a separate child process (its peak RSS is its own; numba kernels are loaded
 from the on-disk cache and warmed up before the clock starts). Fine-step references
-(dt = 2e-5, numba full Newton, which test_backends.py ties to the numpy path) are cached in
-bench/.cache/ keyed by their configuration. The numpy baseline is timed over a shorter span
+(dt = 2e-5, numba full Newton, which test_backends.py ties to the numpy reference integrator
+of test/reference/numpy_integrator.py) are cached in bench/.cache/ keyed by their
+configuration. The numpy baseline (that reference integrator) is timed over a shorter span
 (its per-step cost is steady; running 24 s of it would take minutes) and its real-time
 factor is the per-step cost scaled to dt.
 
@@ -37,18 +38,22 @@ SAMPLE = 0.01
 def run_one(spec: dict) -> dict:
     """Run one configuration (in this process); returns timings, counters and samples."""
     from spacecraft_sim.config import load_config
-    from spacecraft_sim.simulation import Simulation
+    from spacecraft_sim.model.spacecraft import SpacecraftModel
+    from spacecraft_sim.simulation import Simulation, make_integrator
     over = dict(spec.get('overrides', {}))
     cfg = load_config(os.path.join(ROOT, 'config', spec['scenario'] + '.yaml'), over)
     warm = 0.0
-    if cfg['solver.backend'] == 'numba':
-        from spacecraft_sim.solver.fast import warm_up
+    model = SpacecraftModel(cfg)
+    if spec.get('reference'):           # the numpy reference integrator of the tests
+        sys.path.insert(0, os.path.join(ROOT, 'test', 'reference'))
+        from numpy_integrator import ReferenceIntegrator
+        from spacecraft_sim.solver import Options
+        integrator = ReferenceIntegrator(model, Options.from_config(cfg, bool(model.contacts)))
+    else:
+        from spacecraft_sim.solver import warm_up
         warm = warm_up()
-    sim = Simulation(cfg)
-    if spec.get('dense'):
-        from spacecraft_sim.solver.fast import FastNewmark
-        sim.solver = FastNewmark(sim.model, reuse=cfg['solver.jacobian_reuse'], ordering='dense',
-                                 tol=cfg['solver.tolerance'], max_iter=cfg['solver.max_iterations'])
+        integrator = make_integrator(cfg, model, ordering='dense' if spec.get('dense') else 'rcm')
+    sim = Simulation(cfg, integrator=integrator)
     solver = type(sim.solver).__name__
     T = spec['duration']
     n = int(round(T / SAMPLE))
@@ -136,7 +141,7 @@ def main(argv=None) -> None:
     reuse = 50
     extra_dt = [float(x) for x in args.dt.split(',')] if args.dt else []
     variants = [
-        ('numpy, full Newton (baseline)', {'solver.backend': 'numpy'}, T_np),
+        ('numpy, full Newton (baseline)', {}, T_np),
         ('numba, full Newton, dense LU', {'solver.backend': 'numba',
                                           'solver.jacobian_reuse': 0}, T),
         ('numba, full Newton, banded LU (RCM)', {'solver.backend': 'numba',
@@ -170,14 +175,15 @@ def main(argv=None) -> None:
             spec = {'scenario': scen, 'duration': span, 'overrides': over}
             if 'dense' in label:
                 spec['dense'] = True
+            if 'numpy' in label:
+                spec['reference'] = True
             res = child(spec)
             span_steps = res['steps']
             us = 1e6 * res['cpu'] / max(res['steps'], 1)
             rtf_wall = span / res['wall']
             rtf_cpu = span / res['cpu']
             acc = accuracy(res, ref) if (ref is not None and span == T) else {}
-            name = label if res['solver'] != 'NewmarkBeta' or 'numpy' in label else \
-                label + ' [fell back to numpy]'
+            name = label
             row = (f"| {scen} | {name} | {span:g} | {res['steps']} | "
                    f"{res['iterations'] / max(res['steps'], 1):.2f} | {res['factorizations']} | "
                    f"{us:.1f} | {rtf_wall:.2f} | {rtf_cpu:.2f} | {res['maxrss_mb']:.0f} | "

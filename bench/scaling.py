@@ -45,7 +45,7 @@ def main(argv=None) -> None:
     ap.add_argument('--span', type=float, default=0.5, help='simulated seconds per row')
     ap.add_argument('--reuse', type=int, default=50)
     args = ap.parse_args(argv)
-    from spacecraft_sim.solver.fast import warm_up
+    from spacecraft_sim.solver import warm_up
     warm_up()
     rows = []
     cases = [('flexible, 2 panels', {'panels.model': 'flexible', 'panels.elements': e})
