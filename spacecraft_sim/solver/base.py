@@ -1,7 +1,7 @@
 """The integrator contract (in the spirit of scipy's ``integrate/_ivp/base.py``): the base
 owns the state, the counters and the status; a method supplies the stepping.
 
-The problem is the index-3 system of the paper (Sec. 5, Eqs. 41-43)
+The problem is the index-3 system of the paper (Sec. 5, Eq. 44)
 
     M a + Phi_q^T lambda = Q(t, q, v),   Phi(q) = 0,
 

@@ -1,10 +1,11 @@
 """A reference implementation of the package's integrator in vectorised numpy, for tests.
 
-The same method as :mod:`spacecraft_sim.solver.compiled.loop` (paper Sec. 5: Newmark-beta,
-beta = 1/4, gamma = 1/2, Newton on the increment dq and mu = beta h^2 lambda, predictor
-a_(n-1) + a_n - a_(n-2); fixed steps <= dt landing on each target, halved on a Newton
-failure; or the local-error control of :mod:`spacecraft_sim.solver.step_control`), written
-independently of it on the model's vectorised forces and constraints
+The same method as :mod:`spacecraft_sim.solver.compiled.loop` (paper Sec. 5, Eq. 44 and
+Fig. 6: Newmark-beta, beta = 1/4, gamma = 1/2, Newton on the increment dq and
+mu = beta h^2 lambda, predictor a_(n-1) + a_n - a_(n-2); fixed steps <= dt landing on each
+target, halved on a Newton failure; or the local-error control of
+:mod:`spacecraft_sim.solver.step_control`), written independently of it on the model's
+vectorised forces and constraints
 (``SpacecraftModel.forces``, ``constraints``, ``constraint_hessian``, ``accept``) with dense
 ``numpy.linalg.solve``. Full Newton only (no Jacobian reuse).
 

@@ -1,13 +1,15 @@
 """The step loop: Newmark-beta steps with Newton's method, fixed-step and error-controlled
 advance to a target time, and the between-step bookkeeping (paper Sec. 5).
 
-This is the only stepping code of the package. Every function is a :func:`spacecraft_sim.jit.jit`
-kernel: compiled by numba when it is installed, and runnable uncompiled, with all its
-callees, through :func:`spacecraft_sim.jit.interpreted` (``solver.backend: interpreted``).
+This is the only stepping code of the package. Every function is a
+:func:`spacecraft_sim.jit.jit` kernel: compiled by numba when it is installed, and runnable
+uncompiled, with all its callees, through :func:`spacecraft_sim.jit.interpreted`
+(``solver.backend: interpreted``).
 The integrator object that drives it is :class:`spacecraft_sim.solver.newmark.Newmark`.
 
 Per step (:func:`newmark_step`), with the increment dq = q_(n+1) - q_n and
-mu = beta h^2 lambda as unknowns (the paper's reduction of Eq. 43, beta = 1/4, gamma = 1/2):
+mu = beta h^2 lambda as unknowns (q_(n+1) as primary unknown, paper Sec. 5 and Fig. 6;
+beta = 1/4, gamma = 1/2):
 
     a_(n+1) = (dq - h v_n - h^2 (1/2 - beta) a_n) / (beta h^2)
     v_(n+1) = v_n + h ((1 - gamma) a_n + gamma a_(n+1))
