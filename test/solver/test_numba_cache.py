@@ -1,4 +1,4 @@
-"""numba_cache.py: the compiled-kernel cache is keyed by every kernel source, so that an
+"""jit/cache.py: the compiled-kernel cache is keyed by every kernel source, so that an
 edit of a callee's file or of a constant module (numba alone only watches the defining
 file) compiles afresh; and it falls back to the user's cache when the package is read-only."""
 import os
@@ -13,14 +13,22 @@ from spacecraft_sim.jit import cache as numba_cache  # noqa: E402
 
 
 def test_hash_changes_with_any_kernel_source(tmp_path, monkeypatch):
-    for name in numba_cache.KERNEL_SOURCES:
-        shutil.copy(os.path.join(numba_cache._PKG_DIR, name), tmp_path / name)
+    import glob
+    for pattern in numba_cache.KERNEL_SOURCES:
+        for path in glob.glob(os.path.join(numba_cache._PKG_DIR, pattern)):
+            rel = os.path.relpath(path, numba_cache._PKG_DIR)
+            os.makedirs(tmp_path / os.path.dirname(rel), exist_ok=True)
+            shutil.copy(path, tmp_path / rel)
     monkeypatch.setattr(numba_cache, '_PKG_DIR', str(tmp_path))
     before = numba_cache.source_hash()
     assert before == numba_cache.source_hash()
-    with open(tmp_path / 'stepping.py', 'a') as f:      # a constant module, not a kernel
+    with open(tmp_path / 'solver' / 'step_control.py', 'a') as f:   # constants, not a kernel
         f.write('\n# edited\n')
     assert numba_cache.source_hash() != before
+    with open(tmp_path / 'solver' / 'compiled' / 'banded.py', 'a') as f:   # a callee's file
+        f.write('\n# edited\n')
+    edited = numba_cache.source_hash()
+    assert edited != before
 
 
 def test_read_only_package_uses_the_user_cache(monkeypatch):
