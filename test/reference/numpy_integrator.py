@@ -22,8 +22,7 @@ import numpy as np
 from spacecraft_sim.simulation import Simulation
 from spacecraft_sim.model.spacecraft import SpacecraftModel
 from spacecraft_sim.solver.base import MAX_HALVINGS, Integrator, Options, Status
-from spacecraft_sim.solver.step_control import (ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK,
-                                                resolve_mode)
+from spacecraft_sim.solver.step_control import ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK
 
 
 def velocity_violation(chain, q: np.ndarray, v: np.ndarray) -> float:

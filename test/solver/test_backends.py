@@ -17,7 +17,7 @@ from numpy_integrator import ReferenceIntegrator, reference_simulation  # noqa: 
 from spacecraft_sim.config import load_config  # noqa: E402
 from spacecraft_sim.model.spacecraft import SpacecraftModel  # noqa: E402
 from spacecraft_sim.simulation import Simulation  # noqa: E402
-from spacecraft_sim.solver import Newmark, Options, warm_up  # noqa: E402
+from spacecraft_sim.solver import Newmark, warm_up  # noqa: E402
 
 # stiff springs and small latch angles: both latches engage within 0.2 s
 LATCH_SOON = {'latch.angle_1': 0.05, 'latch.angle': 0.08, 'spring.stiffness_1': 40.0,
