@@ -48,7 +48,7 @@ def test_velocity_violation_and_newton_failure_are_typed_statuses():
     r = integrator(cfg).advance(0.01)
     assert r.status is Status.VELOCITY_VIOLATION and r.joint is None
     assert r.value > r.limit == 1e-15
-    fail = {'spring.stiffness_1': 50.0, 'spring.stiffness': 50.0, 'latch.stiffness': 1e12,
+    fail = {'joint_1.spring_stiffness': 50.0, 'joint_k.spring_stiffness': 50.0, 'latch.stiffness': 1e12,
             'latch.exponent': 3.0, 'solver.max_iterations': 3, 'dt': 0.002,
             'solver.max_velocity_violation': 1e3}
     s = integrator(load_config(None, fail))
