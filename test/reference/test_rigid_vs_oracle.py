@@ -31,20 +31,44 @@ def test_joint_angles_agree_up_to_first_latch(pair):
     err = max(np.abs(ours['theta1'][pre] - ref['theta1'][pre]).max(),
               np.abs(ours['theta2'][pre] - ref['theta2'][pre]).max())
     print(f'[{control}] max |theta error| before first latch: {err:.2e} rad')
-    assert err < 1e-4
+    assert err < 3e-8      # observed 1.0e-8 (none), 9.2e-9 (pd) at dt 2e-4
 
 
 def test_latch_times_agree(pair):
     control, ours, ref = pair
     diff = np.abs(np.array(ours['latch_times']) - np.array(ref['latch_times']))
     print(f'[{control}] latch times ours {ours["latch_times"]}, oracle {ref["latch_times"]}')
-    assert np.all(diff < 5e-3)
+    assert np.all(diff < 1e-5)      # observed <= 2.7e-6 s (joint 1 with PD)
 
 
-def test_yaw_agrees_at_24s(pair):
+# After latching, the panels rattle in the latches' +-1 mrad dead band and the phase of the
+# latched spacecraft's yaw oscillation (amplitude ~2e-4 rad) is not converged in dt: between
+# dt 2e-4, 1e-4 and 5e-5 it moves by 0.1-0.25 rad and stays 0.35-0.5 rad from the oracle's,
+# so the point yaw(24) differs by 0.6-1.2e-4 rad. The figures below are what converges;
+# each bound is about three times the largest spread or gap of
+# docs/validation/oracle_post_latch.md (bench/oracle_post_latch.py) across our three dt
+# and the oracle's three tolerances.
+WINDOW = 20.0
+BOUNDS = {   # control: (mean yaw 20-24 s [rad], amplitude [rad], x(24) [m])
+    'none': (4e-5, 6e-5, 3e-6),     # spreads 1.3e-5, 2.1e-5, 9.6e-7
+    'pd': (6e-5, 6e-5, 1.5e-6),     # 2.0e-5 (oracle's own), 2.0e-5 (at dt 1e-4), 4.3e-7
+}
+
+
+def window_figures(r):
+    late = r['t'] >= WINDOW - 1e-9
+    y = np.asarray(r['yaw'])[late]
+    return float(y.mean()), float(0.5 * (y.max() - y.min())), float(np.asarray(r['x'])[-1])
+
+
+def test_post_latch_figures_agree(pair):
     control, ours, ref = pair
-    print(f'[{control}] yaw at 24 s: ours {ours["yaw"][-1]:.6f}, oracle {ref["yaw"][-1]:.6f} rad')
-    assert abs(ours['yaw'][-1] - ref['yaw'][-1]) < 1e-3
+    if control == 'pd':      # the amplitude with PD converges only from dt 1e-4 (42 % off at 2e-4)
+        ours = rigid_history(DT / 2, control, 24.0)
+    got, want = window_figures(ours), window_figures(ref)
+    print(f'[{control}] ours (mean, amplitude, x24) {got}, oracle {want}')
+    for name, a, b, bound in zip(('mean yaw', 'amplitude', 'x(24)'), got, want, BOUNDS[control]):
+        assert abs(a - b) < bound, (name, a, b)
 
 
 def test_pd_control_cuts_peak_yaw():
