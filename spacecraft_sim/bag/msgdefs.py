@@ -4,7 +4,6 @@
 produces: the type's own ``.msg`` text, then for each nested type (depth first, sorted, each
 once) a line of 80 ``=``, ``MSG: pkg/Type`` and its text; ``.idl`` files as the fallback.
 Definitions are found through the ament index or the interpreter's ``share/`` directories.
-``BagError`` (the bag modules' one error type) lives here, at the bottom of their imports.
 """
 from __future__ import annotations
 
@@ -16,10 +15,9 @@ import sys
 from pathlib import Path
 from typing import Dict, List, Optional
 
+from spacecraft_sim.bag.errors import BagError
+
 SEPARATOR = '=' * 80
-
-
-from spacecraft_sim.errors import BagError  # noqa: E402,F401  (re-exported)
 
 
 _PRIMITIVES = {

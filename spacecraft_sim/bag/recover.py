@@ -22,9 +22,9 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import CompressionType, IndexType, Writer
 
-from spacecraft_sim.bag.writer import (CUSTOM_DATA_RECORD, LIBRARY, MCAP_MAGIC, _dump_yaml, _metadata, _qos_list,
-                  _Topic, _write_text_atomic)
-from spacecraft_sim.bag.msgdefs import BagError
+from spacecraft_sim.bag.errors import BagError
+from spacecraft_sim.bag.metadata import (CUSTOM_DATA_RECORD, LIBRARY, MCAP_MAGIC, Topic, bagfile_metadata,
+                                         dump_yaml, qos_list, write_text_atomic)
 
 @dataclasses.dataclass
 class RecoverySummary:
@@ -147,15 +147,15 @@ def recover(bag_dir: Union[str, os.PathLike], *, keep_original: bool = True) -> 
             topics=counts, start_ns=min(times), end_ns=max(times), bytes_kept=end,
             bytes_dropped=0, metadata_written=False)
 
-    topics: Dict[int, _Topic] = {}
+    topics: Dict[int, Topic] = {}
     for cid, channel in channels.items():
         schema = schemas.get(channel.schema_id)
         msgtype = schema.name if schema is not None else ''
         try:
-            qos = _qos_list(channel.metadata.get('offered_qos_profiles', ''))
+            qos = qos_list(channel.metadata.get('offered_qos_profiles', ''))
         except BagError:
             qos = []
-        topics[cid] = _Topic(channel.topic, msgtype, qos,
+        topics[cid] = Topic(channel.topic, msgtype, qos,
                              channel.metadata.get('topic_type_hash', ''), cid)
     messages = [m for m in messages if m.channel_id in topics]
     messages.sort(key=lambda m: m.log_time)     # stable: keeps file order within a timestamp
@@ -167,7 +167,7 @@ def recover(bag_dir: Union[str, os.PathLike], *, keep_original: bool = True) -> 
     custom = dict(stored.get(CUSTOM_DATA_RECORD, {}))
     if not intact:
         custom['recovered_by'] = LIBRARY
-    meta = _metadata(file_name, list(topics.values()), start_ns, end_ns, custom)
+    meta = bagfile_metadata(file_name, list(topics.values()), start_ns, end_ns, custom)
     serialized = stored.get('rosbag2', {}).get('serialized_metadata')
     if intact and serialized:     # the writer's own metadata, written at close
         try:
@@ -195,7 +195,7 @@ def recover(bag_dir: Union[str, os.PathLike], *, keep_original: bool = True) -> 
                 writer.add_message(channel_ids[msg.channel_id], msg.log_time, msg.data,
                                    msg.publish_time, msg.sequence)
             writer.add_metadata('rosbag2', {
-                'serialized_metadata': _dump_yaml(meta['rosbag2_bagfile_information'])})
+                'serialized_metadata': dump_yaml(meta['rosbag2_bagfile_information'])})
             writer.finish()
             fh.flush()
             os.fsync(fh.fileno())
@@ -203,7 +203,7 @@ def recover(bag_dir: Union[str, os.PathLike], *, keep_original: bool = True) -> 
             backup = mcap_path.with_name(mcap_path.name + '.truncated')
             os.replace(mcap_path, backup)
         os.replace(tmp, mcap_path)
-    _write_text_atomic(bag / 'metadata.yaml', _dump_yaml(meta))
+    write_text_atomic(bag / 'metadata.yaml', dump_yaml(meta))
     return RecoverySummary(
         bag=bag, mcap=mcap_path, truncated=not intact, message_count=len(messages),
         topics={t.name: t.count for t in topics.values()}, start_ns=start_ns, end_ns=end_ns,

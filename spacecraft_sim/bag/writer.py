@@ -1,5 +1,6 @@
-"""rosbag2-compatible MCAP bag writer and metadata.yaml (no rclpy needed); message
-definitions are in ``msgdefs.py``, crash recovery in ``bag_recover.py`` (re-exported here).
+"""rosbag2-compatible MCAP bag writer (no rclpy needed); message definitions are in
+``msgdefs.py``, the ``metadata.yaml`` layout in ``metadata.py``, crash recovery in
+``recover.py``.
 
 A bag is a directory ``<dir>/`` holding ``<name>_0.mcap`` (``<name>`` is the directory's
 basename) and, once the writer is closed, ``metadata.yaml``, laid out the way rosbag2 (Jazzy,
@@ -27,140 +28,22 @@ Example::
 """
 from __future__ import annotations
 
-import dataclasses
 import io
 import os
 import threading
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Union
+from typing import Any, Dict, Mapping, Optional, Union
 
-import yaml
 from mcap.writer import CompressionType, IndexType, Writer
 
-from spacecraft_sim.bag.msgdefs import BagError, _split_type, message_definition, type_description_hash
+from spacecraft_sim.bag.errors import BagError
+from spacecraft_sim.bag.metadata import (CUSTOM_DATA_RECORD, DEFAULT_CHUNK_SIZE, LIBRARY, QosProfiles, Topic,
+                                         bagfile_metadata, dump_yaml, qos_list, qos_yaml,
+                                         write_text_atomic)
+from spacecraft_sim.bag.msgdefs import _split_type, message_definition, type_description_hash
 
-__all__ = ['BagError', 'BagWriter', 'message_definition', 'qos_profile', 'type_description_hash']
-
-ROSBAG2_VERSION = 9          # rosbag2_bagfile_information version written by Jazzy
-ROS_DISTRO = 'jazzy'
-LIBRARY = 'spacecraft_sim.bag'
-MCAP_MAGIC = b'\x89MCAP0\r\n'
-DEFAULT_CHUNK_SIZE = 256 * 1024
-CUSTOM_DATA_RECORD = 'spacecraft_sim/custom_data'   # MCAP metadata record written at open
-INFINITE_NS = 2**63 - 1      # rmw's "infinite" duration (9223372036 s 854775807 ns)
-
-QosProfiles = Union[None, str, Sequence[Mapping[str, Any]]]
-
-
-# --------------------------------------------------------------------------------------------
-# QoS profiles (metadata.yaml version 9 spelling)
-
-def _duration(ns: int) -> Dict[str, int]:
-    ns = min(int(ns), INFINITE_NS)
-    return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
-
-
-def qos_profile(*, history: str = 'keep_last', depth: int = 10, reliability: str = 'reliable',
-                durability: str = 'volatile', deadline_ns: int = INFINITE_NS,
-                lifespan_ns: int = INFINITE_NS, liveliness: str = 'automatic',
-                liveliness_lease_duration_ns: int = INFINITE_NS,
-                avoid_ros_namespace_conventions: bool = False) -> Dict[str, Any]:
-    """One offered QoS profile as rosbag2 (Jazzy, version 9) writes it."""
-    return {
-        'history': history,
-        'depth': int(depth),
-        'reliability': reliability,
-        'durability': durability,
-        'deadline': _duration(deadline_ns),
-        'lifespan': _duration(lifespan_ns),
-        'liveliness': liveliness,
-        'liveliness_lease_duration': _duration(liveliness_lease_duration_ns),
-        'avoid_ros_namespace_conventions': bool(avoid_ros_namespace_conventions),
-    }
-
-
-def _qos_list(profiles: QosProfiles) -> List[Dict[str, Any]]:
-    if profiles is None or profiles == '':
-        return []
-    if isinstance(profiles, str):
-        try:
-            loaded = yaml.safe_load(profiles)
-        except yaml.YAMLError as err:
-            raise BagError(f'offered_qos_profiles is not valid YAML: {err}') from None
-        if loaded is None:
-            return []
-        if not isinstance(loaded, list):
-            raise BagError('offered_qos_profiles YAML must be a list of profiles')
-        return [dict(x) for x in loaded]
-    return [dict(x) for x in profiles]
-
-
-def _qos_yaml(profiles: List[Dict[str, Any]]) -> str:
-    if not profiles:
-        return ''
-    return yaml.safe_dump(profiles, sort_keys=False, default_flow_style=False).strip()
-
-
-# --------------------------------------------------------------------------------------------
-# metadata.yaml
-
-@dataclasses.dataclass
-class _Topic:
-    name: str
-    msgtype: str
-    qos: List[Dict[str, Any]]
-    type_hash: str
-    channel_id: int = 0
-    count: int = 0
-
-
-def _metadata(file_name: str, topics: Sequence[_Topic], start_ns: Optional[int],
-              end_ns: Optional[int], custom_data: Mapping[str, str]) -> Dict[str, Any]:
-    count = sum(t.count for t in topics)
-    start = int(start_ns) if count and start_ns is not None else 0
-    duration = int(end_ns - start_ns) if count and end_ns is not None else 0
-    return {'rosbag2_bagfile_information': {
-        'version': ROSBAG2_VERSION,
-        'storage_identifier': 'mcap',
-        'duration': {'nanoseconds': duration},
-        'starting_time': {'nanoseconds_since_epoch': start},
-        'message_count': count,
-        'topics_with_message_count': [{
-            'topic_metadata': {
-                'name': t.name,
-                'type': t.msgtype,
-                'serialization_format': 'cdr',
-                'offered_qos_profiles': t.qos,
-                'type_description_hash': t.type_hash,
-            },
-            'message_count': t.count,
-        } for t in topics],
-        'compression_format': '',
-        'compression_mode': '',
-        'relative_file_paths': [file_name],
-        'files': [{
-            'path': file_name,
-            'starting_time': {'nanoseconds_since_epoch': start},
-            'duration': {'nanoseconds': duration},
-            'message_count': count,
-        }],
-        'custom_data': dict(custom_data),
-        'ros_distro': ROS_DISTRO,
-    }}
-
-
-def _dump_yaml(data: Any) -> str:
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
-
-
-def _write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + '.tmp')
-    with open(tmp, 'w', encoding='utf-8') as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+__all__ = ['BagWriter']
 
 
 # --------------------------------------------------------------------------------------------
@@ -196,7 +79,7 @@ class BagWriter:
         self.custom_data: Dict[str, str] = {}
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
-        self._topics: Dict[str, _Topic] = {}
+        self._topics: Dict[str, Topic] = {}
         self._schemas: Dict[str, int] = {}
         self._start_ns: Optional[int] = None
         self._end_ns: Optional[int] = None
@@ -257,13 +140,13 @@ class BagWriter:
             meta = self._metadata()
             try:
                 self._mcap.add_metadata('rosbag2', {
-                    'serialized_metadata': _dump_yaml(meta['rosbag2_bagfile_information'])})
+                    'serialized_metadata': dump_yaml(meta['rosbag2_bagfile_information'])})
                 self._mcap.finish()
                 self._file.flush()
                 os.fsync(self._file.fileno())
             finally:
                 self._file.close()
-            _write_text_atomic(self.metadata_path, _dump_yaml(meta))
+            write_text_atomic(self.metadata_path, dump_yaml(meta))
 
     @property
     def closed(self) -> bool:
@@ -295,10 +178,10 @@ class BagWriter:
             if known.msgtype != msgtype:
                 raise BagError(f'topic {name} already added with type {known.msgtype}')
             return known.channel_id
-        qos = _qos_list(offered_qos_profiles)
-        topic = _Topic(name, msgtype, qos, type_description_hash(msgtype))
+        qos = qos_list(offered_qos_profiles)
+        topic = Topic(name, msgtype, qos, type_description_hash(msgtype))
         encoding, text = msgdef if msgdef is not None else message_definition(msgtype)
-        metadata = {'offered_qos_profiles': _qos_yaml(qos)}
+        metadata = {'offered_qos_profiles': qos_yaml(qos)}
         if topic.type_hash:
             metadata['topic_type_hash'] = topic.type_hash
         with self._lock:
@@ -372,7 +255,7 @@ class BagWriter:
                     pass
 
     def _metadata(self) -> Dict[str, Any]:
-        return _metadata(self.file_name, list(self._topics.values()), self._start_ns,
+        return bagfile_metadata(self.file_name, list(self._topics.values()), self._start_ns,
                          self._end_ns, self.custom_data)
 
 
