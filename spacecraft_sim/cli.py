@@ -1,12 +1,17 @@
 """The offline command: ``python -m spacecraft_sim <subcommand>``.
 
-* ``simulate --config FILE --duration S --csv OUT [--sample S] [--control pd] [--set k=v ...]``
+* ``simulate --config NAME|FILE --duration S --csv OUT [--sample S] [--control pd] [--set k=v ...]``
   runs the model (no ROS) and writes the contract CSV (``simulation.CSV_COLUMNS``), then
   prints a one-line summary. Configuration errors exit 2 with a message naming the key;
   a solver failure exits 1 with the time and reason, keeping the CSV rows written so far.
 * ``recover BAG_DIR``: rebuild a readable bag after a crash (``bag.recover``).
 * ``study NAME|all --out DIR [--duration S]``: the paper's comparison studies (``studies``).
 * ``plot BAG_DIR [--out DIR]``: time-history figures from a recorded bag (``bag_plot``).
+* ``main``: the three ROS nodes and a bag (``ros.main_job``); ``params``: the parameter table.
+
+A scenario is a name (``flexible_clearance``: the installed ``share/spacecraft_sim/config/``
+or the source tree's ``config/``) or a parameter file; outputs go where the arguments say,
+relative to the working directory.
 """
 from __future__ import annotations
 
@@ -15,9 +20,14 @@ import csv
 import math
 import sys
 
-from spacecraft_sim.config.loader import ConfigError, load_config, parse_override
+from spacecraft_sim.config import ConfigError, load_config, parse_override
 from spacecraft_sim.progress import Progress
 from spacecraft_sim.simulation import CSV_COLUMNS, SolverError, run
+
+try:
+    from spacecraft_sim.config import scenario_path
+except ImportError:            # TEMPORARY until the config layer provides scenario_path
+    from spacecraft_sim._scenario_fallback import scenario_path
 
 
 def _fmt_latch(times) -> str:
@@ -33,7 +43,7 @@ def cmd_simulate(args) -> int:
             overrides['duration'] = args.duration
         if args.sample is not None:
             overrides['output_period'] = args.sample
-        cfg = load_config(args.config, overrides)
+        cfg = load_config(scenario_path(args.config), overrides)
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
@@ -76,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
                                 description='Spacecraft solar-array deployment simulator (offline).')
     sub = p.add_subparsers(dest='command', required=True)
     s = sub.add_parser('simulate', help='run a scenario and write a CSV time history')
-    s.add_argument('--config', required=True, help='scenario parameter file (config/*.yaml)')
+    s.add_argument('--config', required=True, help='scenario name (e.g. flexible_clearance) or parameter file')
     s.add_argument('--duration', type=float, help='simulated seconds (default: the config, 24)')
     s.add_argument('--csv', required=True, help='output CSV path')
     s.add_argument('--sample', type=float, help='output sampling period in s (default 0.01)')
@@ -92,11 +102,10 @@ def build_parser() -> argparse.ArgumentParser:
     add_main(sub)
     t = sub.add_parser('params', help='print the parameter table (markdown)')
     t.set_defaults(func=cmd_params)
-    from spacecraft_sim.studies import bag_plot
-    from spacecraft_sim.studies import runner as studies
+    from spacecraft_sim.studies import bag_plot, command
     st = sub.add_parser('study', help="run the paper's comparison studies; figures and results.md")
-    studies.add_arguments(st)
-    st.set_defaults(func=studies.cmd_study)
+    command.add_arguments(st)
+    st.set_defaults(func=command.cmd_study)
     pl = sub.add_parser('plot', help='draw the time-history figures from a recorded bag')
     bag_plot.add_arguments(pl)
     pl.set_defaults(func=bag_plot.cmd_plot)

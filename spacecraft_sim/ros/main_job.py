@@ -1,12 +1,16 @@
 """The main job: simulator + PD controller + recorder on a scenario, closed loop over DDS.
 
-``python -m spacecraft_sim main [--config config/flexible_clearance.yaml] [--duration 24]
+``python -m spacecraft_sim main [--config flexible_clearance] [--duration 24]
 [--real-time-factor 0] [--output bags/NAME]`` starts the three nodes as separate processes
 (the way ``ros2 run`` would), lets the simulator run only once the recorder has subscribed
 to its topics (it starts paused, then ``~/pause`` releases it), stops everything when the
 simulated clock reaches the duration, and prints where the bag is and a summary: latch
 times, final yaw, achieved real-time factor. The loop runs in lockstep by default, so the
 result is deterministic whatever the machine load.
+
+``--config`` is a scenario name or file (:func:`spacecraft_sim.config.scenario_path`); the bag
+goes to ``--output`` or ``bags/<scenario>-<timestamp>`` under the working directory. The nodes
+run from the same copy of the package as this command (source tree or installed).
 """
 from __future__ import annotations
 
@@ -20,7 +24,13 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+try:
+    from spacecraft_sim.config import scenario_path
+except ImportError:            # TEMPORARY until the config layer provides scenario_path
+    from spacecraft_sim._scenario_fallback import scenario_path
+
+# the directory holding this copy of spacecraft_sim (and, beside it, spacecraft_sim_controller)
+PACKAGE_PARENT = Path(__file__).resolve().parents[2]
 TOPICS = ['/spacecraft/odom', '/spacecraft/joint_states', '/spacecraft/hub_wrench',
           '/diagnostics', '/spacecraft/torque_command', '/clock']
 
@@ -28,7 +38,7 @@ TOPICS = ['/spacecraft/odom', '/spacecraft/joint_states', '/spacecraft/hub_wrenc
 def _start(module: str, ros_args: list[str], log: Path, env: dict) -> subprocess.Popen:
     fh = open(log, 'wb')
     return subprocess.Popen([sys.executable, '-m', module, '--ros-args', *ros_args],
-                            cwd=ROOT, env=env, stdout=fh, stderr=subprocess.STDOUT,
+                            env=env, stdout=fh, stderr=subprocess.STDOUT,
                             start_new_session=True)
 
 
@@ -50,31 +60,32 @@ def run(args) -> int:
     from rosgraph_msgs.msg import Clock
     from std_srvs.srv import SetBool
 
-    from spacecraft_sim.config.loader import ConfigError, load_config
+    from spacecraft_sim.config import ConfigError, load_config
     from spacecraft_sim.progress import Progress
 
     try:
-        cfg = load_config(args.config)
+        config_file = scenario_path(args.config).resolve()
+        cfg = load_config(config_file)
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    scenario = cfg['scenario'] if cfg['scenario'] != 'custom' else Path(args.config).stem
-    out = Path(args.output or f"bags/{scenario}-{datetime.now():%Y%m%d-%H%M%S}")
+    scenario = cfg['scenario'] if cfg['scenario'] != 'custom' else config_file.stem
+    out = Path(args.output or f"bags/{scenario}-{datetime.now():%Y%m%d-%H%M%S}").resolve()
     logs = out.parent / f'{out.name}-logs'
     logs.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, PYTHONUNBUFFERED='1')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(ROOT), env.get('PYTHONPATH')]))
+    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(PACKAGE_PARENT), env.get('PYTHONPATH')]))
     os.environ.update({k: env[k] for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE',)})
 
     procs = {
         'recorder': _start('spacecraft_sim.ros.recorder_node',
                            ['-p', f'output:={out}', '-p', f'scenario:={scenario}'],
                            logs / 'recorder.log', env),
-        'pd_controller': _start('controller.pd_controller', ['-p', 'rate:=0.0'],
+        'pd_controller': _start('spacecraft_sim_controller.pd_controller', ['-p', 'rate:=0.0'],
                                 logs / 'pd_controller.log', env),
         'simulator': _start('spacecraft_sim.ros.simulator_node',
-                            ['--params-file', str(Path(args.config).resolve()),
+                            ['--params-file', str(config_file),
                              '-p', 'pause:=true', '-p', f'lockstep:={str(args.lockstep).lower()}',
                              '-p', f'real_time_factor:={float(args.real_time_factor)}'],
                             logs / 'simulator.log', env),
@@ -160,8 +171,9 @@ def run(args) -> int:
 
 def add_parser(sub) -> None:
     p = sub.add_parser('main', help='run simulator + PD controller + recorder (the main job)')
-    p.add_argument('--config', default=str(ROOT / 'config' / 'flexible_clearance.yaml'),
-                   help="scenario (default: the paper's main model, flexible_clearance)")
+    p.add_argument('--config', default='flexible_clearance',
+                   help="scenario name or parameter file (default: the paper's main model, "
+                        "flexible_clearance)")
     p.add_argument('--duration', type=float, default=24.0, help='simulated seconds')
     p.add_argument('--real-time-factor', type=float, default=0.0,
                    help='pacing of the simulator (0 = as fast as possible)')

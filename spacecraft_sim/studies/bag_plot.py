@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from spacecraft_sim.studies.runner import CHANNELS
+from spacecraft_sim.studies.catalog import CHANNELS
 
 ODOM, JOINTS, HUB = '/spacecraft/odom', '/spacecraft/joint_states', '/spacecraft/hub_wrench'
 

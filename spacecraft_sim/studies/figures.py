@@ -1,7 +1,7 @@
 """Matplotlib (Agg) PNG figures equivalent to the paper's Figs. 8-23, from study histories.
 
 Every function takes ``[(label, history)]`` (history: dict of arrays as saved by
-``studies.simulate_run``; runs that are missing or empty are skipped) and writes one PNG.
+``studies.runner.simulate_run``; runs that are missing or empty are skipped) and writes one PNG.
 :func:`draw_study` draws the set of a study; :func:`time_history_figures` draws the
 per-run time histories used by the ``plot`` subcommand too.
 """
@@ -14,6 +14,8 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from spacecraft_sim.studies.metrics import dominant_frequency, post_latch_start, relative, spectrum  # noqa: E402
 
 DPI = 110
 STYLES = ('-', '--', '-.', ':', (0, (5, 1)), (0, (3, 1, 1, 1)), (0, (1, 1)), (0, (8, 2)))
@@ -119,42 +121,6 @@ def contact_forces(runs, path, title='Contact (impact) force at the clearance jo
                          [f'Contact force at joint {k} (N), sampled' for k in (1, 2)], 11)
 
 
-def spectrum(t, y, t_from=0.0, t_to=None):
-    """One-sided amplitude spectrum of y over [t_from, t_to] (mean removed, Hann window,
-    amplitude-corrected). Returns (f, amplitude)."""
-    t, y = np.asarray(t), np.asarray(y)
-    m = (t >= t_from) & (t <= (t[-1] if t_to is None else t_to))
-    t, y = t[m], y[m]
-    if len(t) < 8:
-        return np.zeros(0), np.zeros(0)
-    dt = float(np.median(np.diff(t)))
-    y = y - y.mean()
-    w = np.hanning(len(y))
-    amp = 2.0 * np.abs(np.fft.rfft(y * w)) / w.sum()
-    return np.fft.rfftfreq(len(y), dt), amp
-
-
-def dominant_frequency(t, y, t_from=0.0, t_to=None, f_min=0.05):
-    f, a = spectrum(t, y, t_from, t_to)
-    m = f >= f_min
-    if not m.any() or not np.any(a[m] > 0):
-        return float('nan')
-    return float(f[m][np.argmax(a[m])])
-
-
-def spectral_centroid(t, y, t_from=0.0, f_min=0.05, f_max=3.0):
-    """Amplitude-weighted mean frequency over [f_min, f_max] Hz (less fragile than the
-    arg-max when two modes have similar peaks)."""
-    fr, a = spectrum(t, y, t_from)
-    m = (fr >= f_min) & (fr <= f_max)
-    return float((fr[m] * a[m]).sum() / a[m].sum()) if m.any() and a[m].sum() > 0 else float('nan')
-
-
-def post_latch_start(h):
-    lt = np.asarray(h.get('latch_times', [np.nan]))
-    return float(np.max(lt)) if len(lt) and not np.any(np.isnan(lt)) else None
-
-
 def fft_plot(runs, path, channel='ccl_torque', title='Spectrum of the CCL torque', f_max=3.0):
     """Left: the whole run (dominated by the deployment transient); right: after both latches."""
     fig, axs = plt.subplots(1, 2, figsize=(12, 4))
@@ -180,12 +146,6 @@ def fft_plot(runs, path, channel='ccl_torque', title='Spectrum of the CCL torque
             ax.legend(fontsize=7)
     fig.suptitle(title)
     return _finish(fig, Path(path))
-
-
-def relative(h, ref, channel):
-    """(t, h - ref) on the common span (the studies share one sampling grid)."""
-    n = min(len(h['t']), len(ref['t']))
-    return h['t'][:n], np.asarray(h[channel])[:n] - np.asarray(ref[channel])[:n]
 
 
 def relative_increments(runs, ref, path, title):

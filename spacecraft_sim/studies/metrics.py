@@ -1,19 +1,18 @@
-"""Key numbers of one saved study history (``studies``): spans, windows, peaks, increments.
+"""Key numbers of one saved study history (``studies.runner``): spans, windows, peaks, increments.
 
 After latching the undamped flexible panels keep ringing and the latches chatter, so
 attitude is measured through the 20-24 s mean and oscillation amplitude (half the
 peak-to-peak, ``WINDOW``), not a value at one instant. A history that is missing, or that
 does not reach the span a number needs (a run stopped by its wall budget or a solver
 error), gives NaN, which ``f`` prints as 'n/a'. Increments are against a reference run over
-the common span (``figures.relative``).
+the common span (:func:`relative`); frequencies from the Hann-windowed amplitude spectrum
+(:func:`spectrum`).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-
-from spacecraft_sim.studies.figures import dominant_frequency, relative
 
 WINDOW = (20.0, 24.0)
 NAN = float('nan')
@@ -93,3 +92,47 @@ def f(x, fmt='{:.4g}'):
         return 'n/a'
     return fmt.format(x)
 
+
+# ---------------------------------------------------------------------------------------
+# Spectra and increments (also drawn by ``figures``)
+
+def spectrum(t, y, t_from=0.0, t_to=None):
+    """One-sided amplitude spectrum of y over [t_from, t_to] (mean removed, Hann window,
+    amplitude-corrected). Returns (f, amplitude)."""
+    t, y = np.asarray(t), np.asarray(y)
+    m = (t >= t_from) & (t <= (t[-1] if t_to is None else t_to))
+    t, y = t[m], y[m]
+    if len(t) < 8:
+        return np.zeros(0), np.zeros(0)
+    dt = float(np.median(np.diff(t)))
+    y = y - y.mean()
+    w = np.hanning(len(y))
+    amp = 2.0 * np.abs(np.fft.rfft(y * w)) / w.sum()
+    return np.fft.rfftfreq(len(y), dt), amp
+
+
+def dominant_frequency(t, y, t_from=0.0, t_to=None, f_min=0.05):
+    f, a = spectrum(t, y, t_from, t_to)
+    m = f >= f_min
+    if not m.any() or not np.any(a[m] > 0):
+        return float('nan')
+    return float(f[m][np.argmax(a[m])])
+
+
+def spectral_centroid(t, y, t_from=0.0, f_min=0.05, f_max=3.0):
+    """Amplitude-weighted mean frequency over [f_min, f_max] Hz (less fragile than the
+    arg-max when two modes have similar peaks)."""
+    fr, a = spectrum(t, y, t_from)
+    m = (fr >= f_min) & (fr <= f_max)
+    return float((fr[m] * a[m]).sum() / a[m].sum()) if m.any() and a[m].sum() > 0 else float('nan')
+
+
+def post_latch_start(h):
+    lt = np.asarray(h.get('latch_times', [np.nan]))
+    return float(np.max(lt)) if len(lt) and not np.any(np.isnan(lt)) else None
+
+
+def relative(h, ref, channel):
+    """(t, h - ref) on the common span (the studies share one sampling grid)."""
+    n = min(len(h['t']), len(ref['t']))
+    return h['t'][:n], np.asarray(h[channel])[:n] - np.asarray(ref[channel])[:n]

@@ -1,8 +1,8 @@
 """docs/results/results.md: key numbers per study and the paper's conclusions, checked.
 
-One table per study of the numbers ``report_metrics`` measures from the saved histories
-(``studies``), the run conditions, the comparison with what the paper reports, and the
-verdicts of ``report_verdicts``. A run stopped early by its wall budget (``truncated``) or by
+One table per study of the numbers ``metrics`` measures from the saved histories
+(``runner``), the run conditions, the comparison with what the paper reports, and the
+verdicts of ``verdicts``. A run stopped early by its wall budget (``truncated``) or by
 a solver error is reported with the span it reached.
 """
 from __future__ import annotations
@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from spacecraft_sim.studies.catalog import STUDIES
 from spacecraft_sim.studies.metrics import (NAN, ccl_freq, f, peak_abs, rel_end, span, usable, win_amp,
-                             win_mean)
+                                            win_mean)
 from spacecraft_sim.studies.verdicts import CONCLUSIONS, VERDICTS
-from spacecraft_sim.studies.runner import STUDIES
 
 __all__ = ['CONCLUSIONS', 'VERDICTS', 'paper_numbers', 'run_conditions', 'study_table',
            'write_report']

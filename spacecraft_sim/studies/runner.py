@@ -1,15 +1,10 @@
-"""The paper's comparison studies (shared/model-spec.md, "Scenarios"), as data, and their runner.
+"""Running the studies' runs: one run in a worker process (:func:`simulate_run`), a pool over
+the distinct runs of the requested studies (:func:`run_studies`, 2 workers by default, one
+progress bar over all of them), and the saved histories ``<out>/data/<key>.npz`` from which
+the figures and ``results.md`` can be redrawn without rerunning.
 
-A *study* is a named set of *runs*; a run is a scenario file plus configuration overrides.
-Runs are identified by a key, so a run shared by several studies (e.g. ``flexible_clearance``
-is the 0.2 mm case of the clearance-size study, the steel-brass case of the material study
-and the "off" case of the control study) is simulated once. Every run is sampled every
-``SAMPLE`` s into a time history (a dict of arrays, see :data:`CHANNELS`), saved as
-``<out>/data/<key>.npz`` so the figures and ``results.md`` can be redrawn without rerunning.
-
-:func:`run_studies` runs the runs of the requested studies in a process pool (2 workers by
-default) and shows one progress bar over all of them. A run whose solver fails keeps the
-history up to the failure and carries the error message; the other runs go on.
+A run whose solver fails keeps the history up to the failure and carries the error message;
+the other runs go on.
 """
 from __future__ import annotations
 
@@ -23,108 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-SAMPLE = 0.01          # s, output period of the studies' time histories
-DURATION = 24.0        # s, the paper's simulated span
-ROOT = Path(__file__).resolve().parents[2]
-CHANNELS = ('t', 'x', 'y', 'yaw', 'yaw_rate', 'theta1', 'theta2', 'ccl_torque', 'hub_torque',
-            'hub_fx', 'hub_fy', 'control_torque', 'contact1', 'contact2', 'pen1', 'pen2')
-
-
-@dataclass(frozen=True)
-class Run:
-    key: str                   # unique id of the simulation (file name of its history)
-    config: str                # scenario file, relative to the repository root
-    overrides: tuple = ()      # ((key, value), ...) on top of the file
-
-    def label(self) -> str:
-        return self.key.replace('_', '-')
-
-
-def _clr(k: int, c: float, jm: str = 'steel', bm: str = 'brass') -> tuple:
-    return ((f'joint_{k}.model', 'clearance'), (f'joint_{k}.clearance', c),
-            (f'joint_{k}.journal_material', jm), (f'joint_{k}.bearing_material', bm))
-
-
-RIGID_IDEAL = Run('rigid_ideal', 'config/rigid_ideal.yaml')
-RIGID_CLEARANCE = Run('rigid_clearance', 'config/rigid_clearance.yaml')
-FLEX_IDEAL = Run('flexible_ideal', 'config/flexible_ideal.yaml')
-FLEX_CLEARANCE = Run('flexible_clearance', 'config/flexible_clearance.yaml')
-PD = (('control.mode', 'pd'),)
-
-
-@dataclass
-class Study:
-    name: str
-    title: str
-    figures: str                        # the paper's figures it reproduces
-    runs: list                          # [(legend label, Run)]
-    reference: Run | None = None        # ideal-joint run for relative yaw increments
-    notes: str = ''
-
-
-STUDIES: dict[str, Study] = {s.name: s for s in (
-    Study('attitude', 'Effects on spacecraft attitude (rigid/flexible x ideal/clearance)',
-          'Figs. 8-13',
-          [('rigid-ideal', RIGID_IDEAL), ('rigid-clearance', RIGID_CLEARANCE),
-           ('flexible-ideal', FLEX_IDEAL), ('flexible-clearance', FLEX_CLEARANCE)]),
-    Study('clearance_number', 'Effects of clearance number (rigid panels)', 'Figs. 14-15',
-          [('0.0-0.2 mm', Run('rigid_clr_0.0-0.2', 'config/rigid_ideal.yaml', _clr(2, 2e-4))),
-           ('0.2-0.0 mm', Run('rigid_clr_0.2-0.0', 'config/rigid_ideal.yaml', _clr(1, 2e-4))),
-           ('0.2-0.2 mm', RIGID_CLEARANCE)],
-          reference=RIGID_IDEAL),
-    Study('clearance_size', 'Effects of clearance size (flexible panels, both joints)',
-          'Figs. 16-17',
-          [('0.05 mm', Run('flexible_clr_0.05mm', 'config/flexible_ideal.yaml',
-                           _clr(1, 5e-5) + _clr(2, 5e-5))),
-           ('0.2 mm', FLEX_CLEARANCE),
-           ('0.5 mm', Run('flexible_clr_0.5mm', 'config/flexible_ideal.yaml',
-                          _clr(1, 5e-4) + _clr(2, 5e-4)))],
-          reference=FLEX_IDEAL,
-          notes='R_b changes, R_j = 10 mm fixed; K follows Eq. 41 and so falls as c grows.'),
-    Study('material', 'Effects of local material (flexible panels, 0.2 mm at both joints)',
-          'Figs. 18-19',
-          [('steel-brass', FLEX_CLEARANCE),
-           ('steel-steel', Run('flexible_clr_steel', 'config/flexible_ideal.yaml',
-                               _clr(1, 2e-4, 'steel', 'steel') + _clr(2, 2e-4, 'steel', 'steel'))),
-           ('aluminium-aluminium', Run('flexible_clr_aluminium', 'config/flexible_ideal.yaml',
-                                       _clr(1, 2e-4, 'aluminium', 'aluminium')
-                                       + _clr(2, 2e-4, 'aluminium', 'aluminium')))],
-          reference=FLEX_IDEAL),
-    Study('control', 'PD attitude control on/off (clearance joints)', 'Figs. 20-23',
-          [('rigid, no control', RIGID_CLEARANCE),
-           ('rigid, PD control', Run('rigid_clearance_pd', 'config/rigid_clearance.yaml', PD)),
-           ('flexible, no control', FLEX_CLEARANCE),
-           ('flexible, PD control', Run('flexible_clearance_pd', 'config/flexible_clearance.yaml',
-                                        PD)),
-           ('rigid ideal, no control', RIGID_IDEAL),
-           ('rigid ideal, PD control', Run('rigid_ideal_pd', 'config/rigid_ideal.yaml', PD)),
-           ('flexible ideal, no control', FLEX_IDEAL),
-           ('flexible ideal, PD control', Run('flexible_ideal_pd', 'config/flexible_ideal.yaml', PD))],
-          notes='The ideal-joint pairs are an addition to the paper (which uses clearance joints); '
-                'they are cheap enough to run the full span.'),
-)}
-
-
-def study_runs(names) -> list:
-    """The distinct runs of the named studies (references included), in a stable order."""
-    seen: dict[str, Run] = {}
-    for n in names:
-        s = STUDIES[n]
-        for _, r in s.runs + ([('ref', s.reference)] if s.reference else []):
-            seen.setdefault(r.key, r)
-    return list(seen.values())
-
-
-def resolve(name: str) -> list:
-    """'all' or a study name (or comma-separated names) -> study names; KeyError if unknown."""
-    if name == 'all':
-        return list(STUDIES)
-    names = [n.strip() for n in name.split(',') if n.strip()]
-    for n in names:
-        if n not in STUDIES:
-            raise KeyError(f"unknown study {n!r}; known: all, {', '.join(STUDIES)}")
-    return names
-
+from spacecraft_sim.studies.catalog import CHANNELS, DURATION, SAMPLE, Run, study_runs
 
 # ---------------------------------------------------------------------------------------
 # One run (in a worker process)
@@ -160,7 +54,8 @@ def simulate_run(run: Run, duration: float, slot: int | None = None,
 
     ``budget`` (wall seconds): stop early when exceeded; the history then ends at the
     time reached and ``truncated`` is True (an honest partial run, not an error)."""
-    from spacecraft_sim.config.loader import load_config
+    from spacecraft_sim.config import load_config
+    from spacecraft_sim.studies.catalog import scenario_path
     from spacecraft_sim.simulation import Simulation, SolverError
     t0 = time.perf_counter()
     rows, error = [], ''
@@ -177,7 +72,7 @@ def simulate_run(run: Run, duration: float, slot: int | None = None,
         old_handler = signal.signal(signal.SIGALRM, _on_alarm)
         signal.setitimer(signal.ITIMER_REAL, max(budget, 1e-3))
     try:
-        cfg = load_config(ROOT / run.config, dict(run.overrides))
+        cfg = load_config(scenario_path(run.config), dict(run.overrides))
         sim = Simulation(cfg)
         rows.append(history_row(sim.outputs()))
         n = int(math.floor(duration / sample + 1e-9))
@@ -316,56 +211,3 @@ def load_saved(names, out: Path) -> dict:
         if p.exists():
             hs[r.key] = load_history(p)
     return hs
-
-
-# ---------------------------------------------------------------------------------------
-# The ``study`` subcommand
-
-def add_arguments(p) -> None:
-    p.add_argument('name', help=f"study name, comma-separated names, or 'all' ({', '.join(STUDIES)})")
-    p.add_argument('--out', default='docs/results', help='output directory (figures, results.md, data/)')
-    p.add_argument('--duration', type=float, default=DURATION, help='simulated seconds of every run')
-    p.add_argument('--workers', type=int, default=2, help='process pool size')
-    p.add_argument('--budget', type=float, help='wall-clock seconds per run; a run stops there '
-                   '(marked truncated in results.md)')
-    p.add_argument('--budget-for', action='append', default=[], metavar='PATTERN=S',
-                   help='wall budget for runs whose key matches the fnmatch PATTERN (repeatable)')
-    p.add_argument('--reuse', action='store_true',
-                   help='load saved histories (complete or budget-truncated, no error) instead of rerunning')
-    p.add_argument('--note', default='', help='a paragraph for results.md (how this run was made)')
-    p.add_argument('--from-saved', action='store_true',
-                   help='do not simulate: redraw figures and results.md from out/data/*.npz')
-
-
-def cmd_study(args) -> int:
-    import sys
-    try:
-        names = resolve(args.name)
-    except KeyError as exc:
-        print(f'error: {exc.args[0]}', file=sys.stderr)
-        return 2
-    rules = []
-    for text in args.budget_for:
-        pat, _, sec = text.rpartition('=')
-        rules.append((pat, float(sec)))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    if args.from_saved:
-        hs, wall = load_saved(names, out), 0.0
-    else:
-        res = run_studies(names, out, args.duration, args.workers, args.reuse,
-                          budget=args.budget, budget_rules=rules)
-        hs, wall = res.histories, res.wall
-    from spacecraft_sim.studies.figures import draw_study                     # imported late: simulate first
-    from spacecraft_sim.studies.report import write_report
-    figs = {}
-    for n in names:
-        try:
-            figs[n] = draw_study(STUDIES[n], hs, out)
-        except Exception as exc:                       # a figure bug must not lose the report
-            print(f'warning: figures of {n} failed: {exc!r}', file=sys.stderr)
-            figs[n] = []
-    path = write_report(names, hs, out, figs, wall=wall, notes=args.note)
-    print(f'wrote {path} and {sum(len(v) for v in figs.values())} figures in {out}; '
-          f'study wall {wall:.1f} s')
-    return 0

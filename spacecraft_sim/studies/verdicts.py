@@ -11,10 +11,10 @@ import math
 
 import numpy as np
 
-from spacecraft_sim.studies.figures import post_latch_start, spectral_centroid
-from spacecraft_sim.studies.metrics import (NAN, WINDOW, ccl_freq, f, peak_abs, rel_at, rel_end,
-                             rel_window_mean, span, usable, win_amp, win_mean)
-from spacecraft_sim.studies.runner import STUDIES
+from spacecraft_sim.studies.catalog import STUDIES
+from spacecraft_sim.studies.metrics import (NAN, WINDOW, ccl_freq, f, peak_abs, post_latch_start, rel_at,
+                                            rel_end, rel_window_mean, span, spectral_centroid, usable,
+                                            win_amp, win_mean)
 
 CONCLUSIONS = (
     ('C1', 'Panel flexibility amplifies the hub oscillation after latch (and the CCL torque).'),

@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spacecraft_sim.studies import runner as studies
 from spacecraft_sim.cli import main
+from spacecraft_sim.studies import catalog, runner
+from spacecraft_sim.studies.catalog import scenario_path
 from spacecraft_sim.studies.report import CONCLUSIONS
 
 SHORT = 0.04     # s: a few samples; the flexible clearance runs cost ~1 wall s per 0.01 s
@@ -25,15 +26,15 @@ def study_dir(tmp_path_factory):
 
 
 def test_every_run_simulated_and_finite(study_dir):
-    hs = studies.load_saved(list(studies.STUDIES), study_dir)
-    keys = {r.key for r in studies.study_runs(list(studies.STUDIES))}
+    hs = runner.load_saved(list(catalog.STUDIES), study_dir)
+    keys = {r.key for r in catalog.study_runs(list(catalog.STUDIES))}
     assert set(hs) == keys
     for k, h in hs.items():
         assert h['error'] == '', (k, h['error'])
         assert not h['truncated']
         assert h['t'][-1] == pytest.approx(SHORT)
-        assert len(h['t']) == round(SHORT / studies.SAMPLE) + 1
-        for c in studies.CHANNELS:
+        assert len(h['t']) == round(SHORT / catalog.SAMPLE) + 1
+        for c in catalog.CHANNELS:
             assert np.all(np.isfinite(h[c])), (k, c)
         assert np.all(np.isfinite(h['peak_contact'])) and h['wall'] > 0
 
@@ -43,20 +44,20 @@ def test_runs_match_the_spec_scenarios():
     from spacecraft_sim.config import load_config
 
     def cfg(run):
-        return load_config(studies.ROOT / run.config, dict(run.overrides))
-    num = [cfg(r) for _, r in studies.STUDIES['clearance_number'].runs]
+        return load_config(scenario_path(run.config), dict(run.overrides))
+    num = [cfg(r) for _, r in catalog.STUDIES['clearance_number'].runs]
     assert [(c['joint_1.model'], c['joint_2.model']) for c in num] == [
         ('ideal', 'clearance'), ('clearance', 'ideal'), ('clearance', 'clearance')]
     assert all(c['panels.model'] == 'rigid' for c in num)
-    size = [cfg(r) for _, r in studies.STUDIES['clearance_size'].runs]
+    size = [cfg(r) for _, r in catalog.STUDIES['clearance_size'].runs]
     assert [(c['joint_1.clearance'], c['joint_2.clearance']) for c in size] == [
         (5e-5, 5e-5), (2e-4, 2e-4), (5e-4, 5e-4)]
     assert all(c['panels.model'] == 'flexible' and c['joint_2.model'] == 'clearance' for c in size)
-    mat = [cfg(r) for _, r in studies.STUDIES['material'].runs]
+    mat = [cfg(r) for _, r in catalog.STUDIES['material'].runs]
     assert [(c['joint_1.journal_material'], c['joint_1.bearing_material']) for c in mat] == [
         ('steel', 'brass'), ('steel', 'steel'), ('aluminium', 'aluminium')]
     assert all(c['joint_2.bearing_material'] == c['joint_1.bearing_material'] for c in mat)
-    ctl = [cfg(r) for _, r in studies.STUDIES['control'].runs[:4]]
+    ctl = [cfg(r) for _, r in catalog.STUDIES['control'].runs[:4]]
     assert [(c['panels.model'], c['joint_1.model'], c['control.mode']) for c in ctl] == [
         ('rigid', 'clearance', 'none'), ('rigid', 'clearance', 'pd'),
         ('flexible', 'clearance', 'none'), ('flexible', 'clearance', 'pd')]
@@ -74,7 +75,7 @@ def test_figures_and_report_written(study_dir):
     for cid, text in CONCLUSIONS:
         line = [ln for ln in md.splitlines() if ln.startswith(f'- **{cid}. ')]
         assert len(line) == 1 and 'Verdict: **' in line[0]
-    for name in studies.STUDIES:
+    for name in catalog.STUDIES:
         assert f'`{name}`' in md
     # 0.04 s runs never reach the 20-24 s window: the verdicts must say so, not guess
     assert md.count('not evaluated') >= 3
@@ -90,15 +91,15 @@ def test_redraw_from_saved(study_dir, tmp_path):
 
 def test_budget_truncates_honestly(tmp_path):
     """The wall budget interrupts even inside a sample (timer signal); what was sampled stays."""
-    run = studies.Run('rigid_ideal_numpy', 'config/rigid_ideal.yaml', (('solver.backend', 'numpy'),))
-    h = studies.simulate_run(run, 24.0, budget=4.0)
+    run = catalog.Run('rigid_ideal_numpy', 'rigid_ideal', (('solver.backend', 'numpy'),))
+    h = runner.simulate_run(run, 24.0, budget=4.0)
     assert h['truncated'] and h['error'] == ''
     assert 4.0 <= h['wall'] < 8.0
     assert len(h['t']) < 2401 and np.all(np.isfinite(h['yaw']))
     if len(h['t']):
-        assert np.allclose(np.diff(h['t']), studies.SAMPLE)
-    studies.save_history(h, tmp_path / 'data' / 'x.npz')
-    g = studies.load_history(tmp_path / 'data' / 'x.npz')
+        assert np.allclose(np.diff(h['t']), catalog.SAMPLE)
+    runner.save_history(h, tmp_path / 'data' / 'x.npz')
+    g = runner.load_history(tmp_path / 'data' / 'x.npz')
     assert g['truncated'] and g['key'] == run.key
 
 
@@ -109,9 +110,9 @@ def test_unknown_study_is_an_error(tmp_path, capsys):
 
 def test_budget_rules():
     rules = [('flexible_cl*', 5.0)]
-    assert studies.budget_for('flexible_clr_steel', 100.0, rules) == 5.0
-    assert studies.budget_for('flexible_ideal', 100.0, rules) == 100.0
-    assert studies.budget_for('rigid_ideal', None, ()) is None
+    assert runner.budget_for('flexible_clr_steel', 100.0, rules) == 5.0
+    assert runner.budget_for('flexible_ideal', 100.0, rules) == 100.0
+    assert runner.budget_for('rigid_ideal', None, ()) is None
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,0 +1,24 @@
+"""TEMPORARY stand-in for ``spacecraft_sim.config.scenario_path`` (delete once the config
+layer provides it): a scenario name or file -> the parameter file's path."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from spacecraft_sim.errors import ConfigError
+
+
+def scenario_path(name_or_path) -> Path:
+    """An existing file as given; else ``<name>.yaml`` in the source tree's ``config/`` or the
+    installed ``<prefix>/share/spacecraft_sim/config/``; ConfigError if neither has it."""
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    file = p.name if p.suffix in ('.yaml', '.yml') else p.name + '.yaml'
+    dirs = (Path(__file__).resolve().parents[1] / 'config',
+            Path(sys.prefix) / 'share' / 'spacecraft_sim' / 'config')
+    for d in dirs:
+        if (d / file).is_file():
+            return d / file
+    raise ConfigError(f'scenario {name_or_path!r}: no such file, and no {file} in '
+                      + ' or '.join(str(d) for d in dirs))

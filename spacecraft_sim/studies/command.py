@@ -1,0 +1,62 @@
+"""The ``study`` subcommand: ``python -m spacecraft_sim study NAME|all --out DIR``.
+
+Simulates the runs (:mod:`~spacecraft_sim.studies.runner`), then draws the figures
+(:mod:`~spacecraft_sim.studies.figures`) and writes ``results.md``
+(:mod:`~spacecraft_sim.studies.report`) in ``--out`` (relative to the working directory).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from spacecraft_sim.studies.catalog import DURATION, STUDIES, resolve
+from spacecraft_sim.studies.runner import load_saved, run_studies
+
+
+def add_arguments(p) -> None:
+    p.add_argument('name', help=f"study name, comma-separated names, or 'all' ({', '.join(STUDIES)})")
+    p.add_argument('--out', default='docs/results', help='output directory (figures, results.md, data/)')
+    p.add_argument('--duration', type=float, default=DURATION, help='simulated seconds of every run')
+    p.add_argument('--workers', type=int, default=2, help='process pool size')
+    p.add_argument('--budget', type=float, help='wall-clock seconds per run; a run stops there '
+                   '(marked truncated in results.md)')
+    p.add_argument('--budget-for', action='append', default=[], metavar='PATTERN=S',
+                   help='wall budget for runs whose key matches the fnmatch PATTERN (repeatable)')
+    p.add_argument('--reuse', action='store_true',
+                   help='load saved histories (complete or budget-truncated, no error) instead of rerunning')
+    p.add_argument('--note', default='', help='a paragraph for results.md (how this run was made)')
+    p.add_argument('--from-saved', action='store_true',
+                   help='do not simulate: redraw figures and results.md from out/data/*.npz')
+
+
+def cmd_study(args) -> int:
+    try:
+        names = resolve(args.name)
+    except KeyError as exc:
+        print(f'error: {exc.args[0]}', file=sys.stderr)
+        return 2
+    rules = []
+    for text in args.budget_for:
+        pat, _, sec = text.rpartition('=')
+        rules.append((pat, float(sec)))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.from_saved:
+        hs, wall = load_saved(names, out), 0.0
+    else:
+        res = run_studies(names, out, args.duration, args.workers, args.reuse,
+                          budget=args.budget, budget_rules=rules)
+        hs, wall = res.histories, res.wall
+    from spacecraft_sim.studies.figures import draw_study     # matplotlib: only once there is something to draw
+    from spacecraft_sim.studies.report import write_report
+    figs = {}
+    for n in names:
+        try:
+            figs[n] = draw_study(STUDIES[n], hs, out)
+        except Exception as exc:                       # a figure bug must not lose the report
+            print(f'warning: figures of {n} failed: {exc!r}', file=sys.stderr)
+            figs[n] = []
+    path = write_report(names, hs, out, figs, wall=wall, notes=args.note)
+    print(f'wrote {path} and {sum(len(v) for v in figs.values())} figures in {out}; '
+          f'study wall {wall:.1f} s')
+    return 0
