@@ -5,19 +5,23 @@ import os
 from setuptools import find_packages, setup
 
 PACKAGE = 'spacecraft_sim'
+# the PD controller's code is in controller/; it installs under a name of its own, since a
+# top-level package called `controller` would collide with any other one
+CONTROLLER = 'spacecraft_sim_controller'
 
 # name -> module:function; one table serves console scripts and the ros2-run launchers.
 EXECUTABLES = {
     'simulator': 'spacecraft_sim.ros.simulator_node:main',
     'recorder': 'spacecraft_sim.ros.recorder_node:main',
-    'pd_controller': 'controller.pd_controller:main',
+    'pd_controller': CONTROLLER + '.pd_controller:main',
     'spacecraft_sim': 'spacecraft_sim.cli:main',
 }
 
 setup(
     name=PACKAGE,
     version='0.1.0',
-    packages=find_packages(include=[PACKAGE, PACKAGE + '.*']) + ['controller'],
+    packages=find_packages(include=[PACKAGE, PACKAGE + '.*']) + [CONTROLLER],
+    package_dir={CONTROLLER: 'controller'},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),

@@ -78,7 +78,7 @@ def main(argv=None) -> int:
         sim_args += ['-p', s]
     specs = {
         'simulator': ['spacecraft_sim.ros.simulator_node', *sim_args],
-        'controller': ['controller.pd_controller', '-p', 'rate:=100.0'],
+        'controller': ['spacecraft_sim_controller.pd_controller', '-p', 'rate:=100.0'],
         'recorder': ['spacecraft_sim.ros.recorder_node', '-p', f'output:={out / "bag"}'],
     }
     procs = {}

@@ -1,0 +1,1 @@
+"""The PD attitude controller node, installed as ``spacecraft_sim_controller``."""

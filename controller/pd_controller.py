@@ -9,7 +9,7 @@ frame ``hub``) with header.stamp = the stamp of the odometry it answered, which 
 simulator's lockstep mode waits for. With ``rate`` > 0 the timer runs on the node clock, so
 it follows /clock under ``use_sim_time``.
 
-Run: ``python -m controller.pd_controller --ros-args -p rate:=0.0``.
+Run: ``python -m spacecraft_sim_controller.pd_controller --ros-args -p rate:=0.0``.
 """
 from __future__ import annotations
 

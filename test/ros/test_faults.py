@@ -160,7 +160,7 @@ def test_controller_death_and_bad_commands(tmp_path):
         '-p', 'real_time_factor:=0.5', '-p', f'command_timeout:={TIMEOUT}',
         '-p', f'max_command_torque:={MAX_TORQUE}'], dom, tmp_path / 'sim.log')
     ctl_args = ['-p', 'max_torque:=900.0']
-    ctl = Proc('controller.pd_controller', ctl_args, dom, tmp_path / 'ctl1.log')
+    ctl = Proc('spacecraft_sim_controller.pd_controller', ctl_args, dom, tmp_path / 'ctl1.log')
     probe = Probe(dom)
     ctl2 = None
     try:
@@ -207,7 +207,7 @@ def test_controller_death_and_bad_commands(tmp_path):
         assert 'rejected torque command' in sim.output()
         # the controller returns
         t_back = time.monotonic()
-        ctl2 = Proc('controller.pd_controller', ctl_args, dom, tmp_path / 'ctl2.log')
+        ctl2 = Proc('spacecraft_sim_controller.pd_controller', ctl_args, dom, tmp_path / 'ctl2.log')
         d = probe.wait_diag(active, 30.0, [sim, ctl2], 'closed loop again', since=t_back)
         assert 'timed out' not in d[2] and d[1] != ERROR, d
         assert 'torque commands resumed' in sim.output()

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
-from controller.pd_controller import pd_law, yaw_of
+from spacecraft_sim_controller.pd_controller import pd_law, yaw_of
 from ros_helpers import STARTUP, Probe, Proc, diag_values, domain_id, offline_run, simulator_args
 
 pytestmark = pytest.mark.ros
@@ -286,7 +286,7 @@ def _start_controller(tmp, slot, sim, probe):
     # the simulator resends its t = 0 odometry while it waits for the first command: once the
     # probe has it, the probe is matched and will see every later message
     probe.wait_for(lambda: probe.received['/spacecraft/odom'], STARTUP, [sim], 'first odometry')
-    return Proc('controller.pd_controller', ['-p', 'rate:=0.0'], domain_id(slot),
+    return Proc('spacecraft_sim_controller.pd_controller', ['-p', 'rate:=0.0'], domain_id(slot),
                 tmp / f'ctl{slot}.log')
 
 
