@@ -1,7 +1,16 @@
-# One setup command, idempotent: `make setup` creates .venv/ and installs everything pinned.
+# One setup command, idempotent: `make setup` creates .venv/, installs everything pinned,
+# installs this package into it (the `ros2 run` layout) and compiles the numba kernels.
 PY      := .venv/bin/python
 STAMP   := .venv/.setup-stamp
-SRC     := $(shell find spacecraft_sim controller scripts config -type f 2>/dev/null) setup.py setup.cfg package.xml
+# the sources only: generated files (__pycache__/ with the numba kernel cache, *.pyc, bags)
+# never make the stamp stale, so a second `make setup` / `make test` does not reinstall
+SRC     := $(shell find spacecraft_sim controller scripts config resource -type f \
+                -not -path '*/__pycache__/*' -not -name '*.py[cod]' -not -path '*/.numba_cache/*' \
+                2>/dev/null) setup.py setup.cfg package.xml
+# numba caches compiled code per source file path: the checkout (`make test`, `make main`)
+# and the installed copy (`ros2 run`, the .venv/lib/spacecraft_sim launchers) compile once each
+WARM_UP := from spacecraft_sim.solver import warm_up; import spacecraft_sim as p; \
+           print(f"  {p.__path__[0]}: {warm_up():.1f} s", flush=True)
 
 .PHONY: setup test test-slow main bench clean
 setup: $(STAMP)
@@ -10,9 +19,13 @@ $(STAMP): requirements.txt constraints.txt $(SRC)
 	test -x $(PY) || python3 -m venv .venv
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements.txt -c constraints.txt
 	$(PY) -m pip install -q --disable-pip-version-check --no-deps --force-reinstall .
+	@echo "compiling the numba kernels (once per source change, ~1-2 min each for the checkout and the installed copy) ..."
+	$(PY) -c '$(WARM_UP)'
+	cd / && env -u PYTHONPATH $(CURDIR)/$(PY) -c '$(WARM_UP)'
 	touch $(STAMP)
 
-# The README's test command (fast suite; slow studies excluded).
+# The README's test command (fast suite; slow studies excluded; includes the import-layer
+# contracts of setup.cfg, test/test_layers.py).
 test: setup
 	$(PY) -m pytest -q -m "not slow" test
 
@@ -30,9 +43,9 @@ bench: setup
 clean:
 	rm -rf .venv build *.egg-info
 
-# The paper's studies, full 24 s span (docs/results/: figures, results.md, data/*.npz).
-# Clearance-joint runs use the numpy path: expect hours on two cores. Add e.g.
-# STUDY_ARGS='--budget 1300' to cap the wall time of every run (runs are then marked truncated).
+# The paper's studies, full 24 s span (docs/results/: figures, results.md, data/*.npz), in a
+# pool of two worker processes. Add e.g. STUDY_ARGS='--budget 1300' to cap the wall time of
+# every run (runs are then marked truncated in results.md).
 .PHONY: studies
 studies: setup
 	$(PY) -m spacecraft_sim study all --out docs/results $(STUDY_ARGS)
