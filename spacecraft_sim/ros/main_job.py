@@ -14,7 +14,6 @@ run from the same copy of the package as this command (source tree or installed)
 """
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import signal

@@ -1,6 +1,6 @@
 """The study pipeline at a short duration (every study, so it cannot rot) and ``plot`` on a bag.
 
-The full 24 s study is ``make studies`` (hours on two cores); here every run lasts
+The full 24 s study is ``make studies`` (all 14 runs, a few minutes on two cores); here every run lasts
 ``SHORT`` s: enough to check that every run simulates, every figure and results.md are
 written, the numbers are finite and every conclusion of the paper has its verdict line.
 """
