@@ -4,13 +4,12 @@ process to its first output on the ROS graph; writes docs/performance/startup.md
 * ``simulator``, ``pd_controller``, ``recorder``: the ``ros2 run`` launchers installed in
   ``<prefix>/lib/spacecraft_sim/`` (the installed copy of the package), started from a
   temporary directory without PYTHONPATH. Measured: the simulator's first
-  ``/spacecraft/odom``; the controller's first ``/spacecraft/torque_command`` (this script
+  ``/spacecraft/odom`` (on the installed flexible_clearance parameter file); the controller's first ``/spacecraft/torque_command`` (this script
   publishes odometry at 20 Hz for it to answer); the recorder's subscription to
   ``/spacecraft/odom`` (it records only what it subscribed to; this script publishes there).
-* ``make main``: ``python -m spacecraft_sim main`` from the checkout (what ``make main``
-  runs once the setup stamp is current), measured to its simulator's first
-  ``/spacecraft/odom``; the job's own start-up (three processes, the recorder's subscriptions,
-  releasing the paused simulator) is included.
+* ``make main`` in the checkout (the setup stamp current), measured to its simulator's first
+  ``/spacecraft/odom``; the job's own start-up (three processes, the recorder's
+  subscriptions, releasing the paused simulator) is included. Its bag is removed afterwards.
 
 Every process runs on its own ROS_DOMAIN_ID with localhost-only discovery.
 
@@ -21,6 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import shutil
 import signal
 import subprocess
 import sys
@@ -34,8 +34,9 @@ ODOM, TORQUE = '/spacecraft/odom', '/spacecraft/torque_command'
 
 def _env(domain: int) -> dict:
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_LOCALHOST_ONLY='0', PYTHONUNBUFFERED='1')
-    env.pop('PYTHONPATH', None)
+               PYTHONUNBUFFERED='1')
+    for name in ('PYTHONPATH', 'ROS_LOCALHOST_ONLY'):
+        env.pop(name, None)
     return env
 
 
@@ -122,7 +123,6 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     prefix = Path(a.prefix).resolve()
     launchers = prefix / 'lib' / 'spacecraft_sim'
-    python = str(prefix / 'bin' / 'python')
     env = _env(a.domain)
     probe = Probe(a.domain)
     work = Path(tempfile.mkdtemp(prefix='startup-'))
@@ -135,16 +135,17 @@ def main(argv=None) -> int:
         return time.monotonic() if p.subscribed(ODOM, 'recorder') else None
 
     cases = [
-        ('simulator', [str(launchers / 'simulator'), '--ros-args', '-p', 'real_time_factor:=1.0'],
+        ('simulator', [str(launchers / 'simulator'), '--ros-args', '--params-file',
+                       str(prefix / 'share' / 'spacecraft_sim' / 'config' / 'flexible_clearance.yaml')],
          str(work), first(ODOM), False, f'first {ODOM}'),
         ('pd_controller', [str(launchers / 'pd_controller')], str(work), first(TORQUE), True,
          f'first {TORQUE} (answering odometry)'),
         ('recorder', [str(launchers / 'recorder'), '--ros-args', '-p', f'output:={work / "bag"}'],
          str(work), recorder_ready, True, f'subscribed to {ODOM}'),
-        ('make main', [python, '-m', 'spacecraft_sim', 'main', '--duration', '1.0',
-                       '--output', str(work / 'main_bag')],
-         str(ROOT), first(ODOM), False, f'first {ODOM} (all three nodes up, simulator released)'),
+        ('make main', ['make', '-s', 'main'], str(ROOT), first(ODOM), False,
+         f'first {ODOM} (all three nodes up, simulator released)'),
     ]
+    bags_before = set((ROOT / 'bags').glob('*'))
     try:
         for name, cmd, cwd, ready, pub, what in cases:
             dt = measure(probe, cmd, cwd, env, ready, pub, a.timeout, work / f'{name.replace(" ", "_")}.log')
@@ -152,6 +153,8 @@ def main(argv=None) -> int:
             print(f'{name:14s} {dt:7.2f} s  ({what})', flush=True)
     finally:
         probe.close()
+        for path in set((ROOT / 'bags').glob('*')) - bags_before:     # make main's bag and logs
+            shutil.rmtree(path, ignore_errors=True)
     ok = all(dt == dt and dt <= a.limit for _, dt, _ in rows)
     lines = ['# Start-up time of the entry points', '',
              'Wall seconds from starting the process to its first output on the ROS graph, after '
@@ -162,8 +165,10 @@ def main(argv=None) -> int:
              '| entry point | start-up | measured to |', '|---|---|---|']
     lines += [f'| `{n}` | {dt:.2f} s | {w} |' for n, dt, w in rows]
     lines += ['', 'The three nodes are the `ros2 run` launchers in `.venv/lib/spacecraft_sim/`, started '
-              'from a temporary directory (so the installed copy runs); `make main` runs '
-              '`python -m spacecraft_sim main` from the checkout.', '']
+              'from a temporary directory (so the installed copy runs; the simulator on the installed '
+              '`flexible_clearance.yaml`); `make main` runs `python -m spacecraft_sim main` from the '
+              'checkout. The controller is fed odometry by the bench; the recorder is ready when it '
+              'subscribes to the odometry the bench publishes.', '']
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text('\n'.join(lines))
