@@ -2,9 +2,9 @@
 
 The contracts: every module imports only from the layers below its own (``cli`` > ``ros`` |
 ``studies`` > ``bag`` | ``simulation`` > ``solver`` > ``model`` > ``config`` > ``jit`` |
-``errors`` | ``progress``, each top-level module in exactly one layer), so there is no
-import cycle between layers; rclpy and the ROS interface packages are reached only through
-``spacecraft_sim.ros``; matplotlib only through ``spacecraft_sim.studies.figures``.
+``errors`` | ``progress``, each top-level module in exactly one layer); no import cycle
+between sibling modules at any depth; rclpy and the ROS interface packages are reached only
+through ``spacecraft_sim.ros``; matplotlib only through ``spacecraft_sim.studies.figures``.
 """
 import os
 import subprocess
