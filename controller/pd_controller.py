@@ -15,7 +15,7 @@ header.stamp = the stamp of the odometry it answered, which is what the simulato
 mode waits for. With ``control.rate`` > 0 the timer runs on the node clock, so it follows
 /clock under ``use_sim_time``.
 
-Run: ``python -m controller.pd_controller --ros-args -p control.rate:=0.0``.
+Run: ``python -m spacecraft_sim_controller.pd_controller --ros-args -p control.rate:=0.0``.
 """
 from __future__ import annotations
 

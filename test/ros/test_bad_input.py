@@ -420,7 +420,7 @@ def run_controller(values: dict, slot: int) -> dict:
         args += ['-p', f'{k}:={ros_text(v)}']
     env = dict(os.environ, ROS_DOMAIN_ID=str(80 + slot % 10),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
-    p = subprocess.Popen([sys.executable, '-m', 'controller.pd_controller', '--ros-args', *args],
+    p = subprocess.Popen([sys.executable, '-m', 'spacecraft_sim_controller.pd_controller', '--ros-args', *args],
                          cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                          text=True, start_new_session=True)
     try:
@@ -462,7 +462,7 @@ def test_pd_controller_declares_the_schema_entries():
     rclpy = pytest.importorskip('rclpy')
     from rclpy.parameter import Parameter
 
-    from controller.pd_controller import PDController
+    from spacecraft_sim_controller.pd_controller import PDController
     from spacecraft_sim.config.schema import PARAMS
     from spacecraft_sim.ros.params import descriptor
 
