@@ -25,6 +25,11 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 
+from spacecraft_sim.jit import interpreted
+from spacecraft_sim.model.laws import pd_torque
+
+_pd_torque = interpreted(pd_torque)      # the model's PD law, uncompiled (no compile delay)
+
 
 def yaw_of(qz: float, qw: float) -> float:
     """Yaw of a quaternion about Z: 2 atan2(z, w)."""
@@ -34,7 +39,7 @@ def yaw_of(qz: float, qw: float) -> float:
 def pd_law(yaw: float, yaw_rate: float, kp: float = 1000.0, kd: float = 200.0,
            yaw_ref: float = 0.0, max_torque: float = 1e4) -> float:
     """tau = clip(kp (yaw_ref - yaw) - kd yaw_rate, +-max_torque) [N m]."""
-    tau = kp * (yaw_ref - yaw) - kd * yaw_rate
+    tau = _pd_torque(yaw, yaw_rate, kp, kd, yaw_ref, 0.0)
     return max(-max_torque, min(max_torque, tau))
 
 

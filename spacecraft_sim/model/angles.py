@@ -3,43 +3,32 @@
 Every orientation in the model is the angle of a *direction vector* that is linear in the
 coordinates: d = D q. For an NCF body d is the difference of two of its points; for an ANCF
 node it is the slope dr/dx (paper Eq. 20 applies torques through it). The angle
-alpha = atan2(d_y, d_x) then has the gradient and Hessian
-
-    d alpha / d d   = perp(d) / |d|^2,      perp(d) = (-d_y, d_x)
-    d^2 alpha / d d^2 = [[2 d_x d_y, d_y^2 - d_x^2], [d_y^2 - d_x^2, -2 d_x d_y]] / |d|^4,
-
-so a torque T on a direction does the virtual work T delta alpha: its generalized force is
+alpha = atan2(d_y, d_x), its gradient and its Hessian are the laws
+``laws.direction_angle``, ``laws.angle_gradient`` and ``laws.angle_hessian``; a torque T
+on a direction does the virtual work T delta alpha, so its generalized force is
 T (d alpha/dq)^T, the force pair of the paper's Eqs. 13-15 (exact while |d| is constant).
 Joint angles (model-spec, "deployment angles") are offsets plus signed differences of such
-angles, unwrapped to stay continuous.
+angles, unwrapped to stay continuous (``laws.unwrap``).
 """
 from __future__ import annotations
 
 import numpy as np
 
-
-def perp(d: np.ndarray) -> np.ndarray:
-    """Rotate 2-vectors (rows) by +90 degrees."""
-    return np.stack([-d[..., 1], d[..., 0]], axis=-1)
+from spacecraft_sim.model.laws import angle_between, angle_gradient, angle_hessian, unwrap
 
 
-def wrap(a):
-    """Angle(s) into (-pi, pi]."""
-    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+def direction_gradient(D: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """d alpha / d q (n,) of the one direction d = D q (D: 2 x n)."""
+    d = D @ q
+    gx, gy = angle_gradient(float(d[0]), float(d[1]))
+    return gx * D[0] + gy * D[1]
 
 
-def angle_gradient(d: np.ndarray) -> np.ndarray:
-    """d alpha / d d for direction vectors d (k, 2) -> (k, 2)."""
-    return perp(d) / np.einsum('ki,ki->k', d, d)[:, None]
-
-
-def angle_hessian(d: np.ndarray) -> np.ndarray:
-    """d^2 alpha / d d^2 for direction vectors d (k, 2) -> (k, 2, 2)."""
-    dx, dy = d[:, 0], d[:, 1]
-    r4 = (dx * dx + dy * dy) ** 2
-    off = (dy * dy - dx * dx) / r4
-    diag = 2.0 * dx * dy / r4
-    return np.stack([np.stack([diag, off], -1), np.stack([off, -diag], -1)], -2)
+def direction_hessian(D: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """d^2 alpha / d q^2 (n, n) = D^T H(d) D of the one direction d = D q."""
+    d = D @ q
+    hxx, hxy = angle_hessian(float(d[0]), float(d[1]))
+    return D.T @ np.array([[hxx, hxy], [hxy, -hxx]]) @ D
 
 
 class AngleMap:
@@ -60,6 +49,7 @@ class AngleMap:
         self.S = np.zeros((len(self.a), m))
         self.S[np.arange(len(self.a)), self.a] += self.sign
         self.S[np.arange(len(self.a)), self.b] -= self.sign
+        self._Dm = self.D.reshape(m, 2, -1)
 
     def directions(self, q: np.ndarray) -> np.ndarray:
         return (self.D @ q).reshape(-1, 2)
@@ -67,22 +57,30 @@ class AngleMap:
     def angles(self, q: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
         """theta (k,), continuous: unwrapped to the branch nearest ``reference``."""
         d = self.directions(q)
-        da, db = d[self.a], d[self.b]
-        rel = np.arctan2(da[:, 1] * db[:, 0] - da[:, 0] * db[:, 1], np.einsum('ki,ki->k', da, db))
-        theta = self.offset + self.sign * rel
-        if reference is not None:
-            theta = reference + wrap(theta - reference)
+        theta = np.empty(len(self.a))
+        for k, (ia, ib) in enumerate(zip(self.a, self.b)):
+            rel = angle_between(d[ia, 0], d[ia, 1], d[ib, 0], d[ib, 1])
+            theta[k] = self.offset[k] + self.sign[k] * rel
+            if reference is not None:
+                theta[k] = unwrap(theta[k], float(reference[k]))
         return theta
+
+    def _gradients(self, q: np.ndarray) -> np.ndarray:
+        """d alpha_m / d d_m per direction, (m, 2)."""
+        return np.array([angle_gradient(dx, dy) for dx, dy in self.directions(q)])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """G = d theta / d q, (k, n)."""
-        g = angle_gradient(self.directions(q))                       # (m, 2)
-        per_dir = np.einsum('mi,min->mn', g, self.D.reshape(-1, 2, self.D.shape[1]))
+        g = self._gradients(q)
+        per_dir = np.einsum('mi,min->mn', g, self._Dm)
         return self.S @ per_dir
 
     def weighted_hessian(self, q: np.ndarray, w: np.ndarray) -> np.ndarray:
         """sum_k w_k d^2 theta_k / d q^2, (n, n): the geometric stiffness of joint torques w."""
-        h = angle_hessian(self.directions(q))                        # (m, 2, 2)
         wm = self.S.T @ w                                            # weight per direction
-        Dm = self.D.reshape(-1, 2, self.D.shape[1])
-        return np.einsum('mia,mij,mjb->ab', Dm, h * wm[:, None, None], Dm)
+        out = np.zeros((self.D.shape[1], self.D.shape[1]))
+        for m, (dx, dy) in enumerate(self.directions(q)):
+            if wm[m] != 0.0:
+                hxx, hxy = angle_hessian(dx, dy)
+                out += self._Dm[m].T @ (wm[m] * np.array([[hxx, hxy], [hxy, -hxx]])) @ self._Dm[m]
+        return out

@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from spacecraft_sim.model import ncf
-from spacecraft_sim.model.angles import AngleMap, wrap
+from spacecraft_sim.model.angles import AngleMap
+from spacecraft_sim.model.laws import direction_angle, unwrap
 from spacecraft_sim.config.loader import Config
 
 from spacecraft_sim.model.ancf import AncfBeam
@@ -152,9 +153,9 @@ class Chain:
     def yaw(self, q: np.ndarray, reference: float | None = None) -> float:
         """psi = atan2(r_j - r_i) - pi/4 (hinge 1 sits at 45 degrees in the hub frame)."""
         d = self.D_hub @ q
-        psi = np.arctan2(d[1], d[0]) - np.pi / 4
+        psi = direction_angle(float(d[0]), float(d[1])) - np.pi / 4
         if reference is not None:
-            psi = reference + wrap(psi - reference)
+            psi = unwrap(psi, float(reference))
         return float(psi)
 
     # --- constraints ----------------------------------------------------------------------

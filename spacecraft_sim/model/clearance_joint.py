@@ -1,4 +1,4 @@
-"""Clearance revolute joint of the chain: the contact law of ``clearance.py`` on two ports.
+"""Clearance revolute joint of the chain: the contact law (``contact.py``) on two ports.
 
 Joint k joins body k-1 (the hub for k = 1) and panel k.  Bearing centre r_b = the tip port
 of body k-1 (hub point j for joint 1), journal centre r_j = the root port of panel k
@@ -7,7 +7,8 @@ d = q[dir_plus] - q[dir_minus] (NCF: tip - root) or d = q[dir_plus] (ANCF node s
 are linear in q, d = D q, so the same code serves rigid and flexible panels.
 
 Kinematics fed to the law:  r = q[pos], v = q_dot[pos] and the body's angular rate at the
-port  omega = perp(d) . d_dot / |d|^2 = g(d) . D v  with g = d alpha / d d (``angles.py``).
+port  omega = perp(d) . d_dot / |d|^2 = g(d) . D v  with g = d alpha / d d
+(``laws.angle_gradient``).
 
 Generalized forces (virtual work): the law's force F on the journal acts on the journal's
 node positions, -F on the bearing's; the centre moments M_j, M_b act as torques on the two
@@ -18,32 +19,29 @@ Jacobian J = df/dz (4 x 10),
     dQ/dq = W J dz/dq + M_j D_j^T H_j D_j + M_b D_b^T H_b D_b,     dQ/dv = W J dz/dv,
     d omega/dq = (H(d) d_dot)^T D,   d omega/dv = g(d)^T D,
 
-H = d^2 alpha / d d^2 (``angles.angle_hessian``).  All arrays are over the (at most 16)
+H = d^2 alpha / d d^2 (``laws.angle_hessian``).  All arrays are over the (at most 16)
 coordinates the two ports touch.  Since F and -F act at one point, total linear and angular
 momentum are conserved exactly by the pair (the net moment of (F, M_j, -F, M_b) about any
 point is zero, and a torque T on a direction is the pure couple T for both NCF and ANCF).
 
-The onset rate delta_dot_minus uses the 'interpolate' rule of ``clearance.ContactState``
+The onset rate delta_dot_minus uses the 'interpolate' rule of ``contact.ContactState``
 (the penetration rate linearly interpolated to the crossing delta = 0 between the last
 accepted step and the trial step), which does not depend on where a step happens to land.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from spacecraft_sim.model.contact import ClearanceParams, ContactState, contact_force, contact_jacobian
+from spacecraft_sim.model.laws import angle_gradient, angle_hessian, penetration
 
 ONSET_RULE = 'interpolate'
 
 
 def _hessian(d) -> np.ndarray:
-    """d^2 alpha / d d^2 of one direction (as angles.angle_hessian, without the batching)."""
-    dx, dy = float(d[0]), float(d[1])
-    r4 = (dx * dx + dy * dy) ** 2
-    diag, off = 2.0 * dx * dy / r4, (dy * dy - dx * dx) / r4
-    return np.array([[diag, off], [off, -diag]])
+    """d^2 alpha / d d^2 of one direction d (2,), from ``laws.angle_hessian``."""
+    hxx, hxy = angle_hessian(float(d[0]), float(d[1]))
+    return np.array([[hxx, hxy], [hxy, -hxx]])
 
 
 class _PortMap:
@@ -59,9 +57,9 @@ class _PortMap:
 
     def kinematics(self, q_loc, v_loc):
         d, dd = self.D @ q_loc, self.D @ v_loc
-        r2 = d[0] * d[0] + d[1] * d[1]
-        g = np.array([-d[1] / r2, d[0] / r2])              # angles.angle_gradient
-        return q_loc[self.pos_loc], v_loc[self.pos_loc], d, dd, g, float(g @ dd)
+        gx, gy = angle_gradient(float(d[0]), float(d[1]))
+        return (q_loc[self.pos_loc], v_loc[self.pos_loc], d, dd, np.array([gx, gy]),
+                gx * dd[0] + gy * dd[1])
 
 
 class ClearanceJoint:
@@ -123,6 +121,11 @@ class ClearanceJoint:
         """d = r_j - r_b (2,)."""
         return self.S_rel @ q[self.idx]
 
+    def _penetration(self, q) -> float:
+        """delta = |d| - c (``laws.penetration``)."""
+        e = self.eccentricity(q)
+        return penetration(float(e[0]), float(e[1]), self.params.c)[1]
+
     def evaluate(self, q, v):
         """The law's ContactResult at (q, v) with the joint's current onset state."""
         (rb, vb, _, _, _, wb), (rj, vj, _, _, _, wj) = self._kin(q, v)
@@ -131,8 +134,7 @@ class ClearanceJoint:
     # --- model interface ---------------------------------------------------------------
     def add_forces(self, q, v, Q, Kq, Cv) -> None:
         """Add the contact's generalized force and its Jacobians into Q, dQ/dq, dQ/dv."""
-        ecc = self.eccentricity(q)
-        if math.hypot(ecc[0], ecc[1]) <= self.params.c:   # no contact: nothing at all
+        if self._penetration(q) <= 0.0:                   # no contact: nothing at all
             return
         (rb, vb, db, ddb, gb, wb), (rj, vj, dj, ddj, gj, wj) = self._kin(q, v)
         cj = contact_jacobian(rb, vb, wb, rj, vj, wj, self.params, self.state)
@@ -163,17 +165,15 @@ class ClearanceJoint:
     def accept(self, q, v) -> None:
         """Freeze/clear the onset rate after an accepted step; record force and impacts."""
         res = self.evaluate(q, v)
-        was = self.state.in_contact
-        self.state.accept(res.delta, res.delta_dot)
-        if self.state.in_contact and not was:
+        if self.state.accept(res.delta, res.delta_dot):
             self.n_impacts += 1
         self.normal_force = res.F_n
         self.penetration = res.delta
 
     def potential(self, q) -> float:
-        """Elastic contact energy 2/5 K delta^2.5 (the LN damping term dissipates)."""
-        e = self.eccentricity(q)
-        delta = math.hypot(e[0], e[1]) - self.params.c
+        """Elastic contact energy 2/5 K delta^2.5: the work of the law's elastic part
+        K delta^1.5 (Eq. 39; the Lankarani-Nikravesh damping term dissipates)."""
+        delta = self._penetration(q)
         return 0.4 * self.params.K * delta ** 2.5 if delta > 0.0 else 0.0
 
     def report(self, q, v):

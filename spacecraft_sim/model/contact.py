@@ -1,41 +1,20 @@
-"""Contact law of a planar revolute clearance joint (paper Sec. 4, Eqs. 31-43).
+"""The clearance-joint contact law (paper Sec. 4, Eqs. 31-43) on 2-vectors, for the model.
 
-Pure functions of the two joint centres' positions and velocities and of the two
-bodies' angular rates, independent of how the bodies are parametrised (NCF, ANCF).
-World frame, 2-vectors, SI units; the cross product of 2-vectors is the scalar
-``a x b = a_x b_y - a_y b_x``; ``omega x r = omega * rot90(r)``.
+The law itself is ``laws.contact_law`` (penetration, Lankarani-Nikravesh normal force of
+Eq. 39, onset rate of Eq. 40, modified Coulomb friction of Eqs. 42-43, the single contact
+point of model-spec "Joints" and the moments of Eq. 38 about it). This module adds what
+the law is parametrised by and the vector interface the model and the tests use:
 
-Geometry (Eqs. 31-34), bearing centre r_b, journal centre r_j:
-    d = r_j - r_b,  e = |d|,  n = d / e,  t = rot90(n) = (-n_y, n_x),
-    delta = e - c with c = R_b - R_j;  contact while delta > 0.
-    P = r_b + R_b n (bearing material point),  Q = r_j + R_j n (journal point).
-Penetration rate: delta_dot = n . (v_j - v_b).
-Normal force (Eq. 39, Lankarani-Nikravesh, exponent 1.5):
-    F_n = K delta^1.5 (1 + 3 (1 - C_e^2) delta_dot / (4 delta_dot_minus)),  clipped to F_n >= 0.
-Stiffness (Eq. 41): K = 4 / (3 pi (s_j + s_b)) sqrt(R_j R_b / (R_b - R_j)), s_k = (1 - nu_k^2) / (pi E_k).
-Friction (Eqs. 42-43, modified Coulomb): with the sliding speed of the material points
-    v_t = (v_Q - v_P) . t = (v_j - v_b) . t + omega_j R_j - omega_b R_b
-(the rotation terms that the paper's Eq. 35 omits are kept, after Flores et al.),
-    F_t = -c_f c_d(|v_t|) F_n sign(v_t),  c_d = 0 / (|v_t| - v_0)/(v_1 - v_0) / 1.
-Force on the JOURNAL: F = -F_n n + F_t t (normal pushes the journal back toward the
-bearing centre, friction opposes the journal's sliding relative to the bearing); the
-BEARING gets -F.  Both act at ONE point, the midpoint C = (P + Q)/2, so that no spurious
-couple appears (model-spec "Joints"; Eq. 38 literally uses P and Q).  Moved to the centres
-(Eq. 38 with that correction):
-    M_j = (C - r_j) x F = lam_j F_t,   lam_j = (R_b + R_j - e)/2 = R_j - delta/2,
-    M_b = (C - r_b) x (-F) = -lam_b F_t,  lam_b = (R_b + R_j + e)/2 = R_b + delta/2.
-
-Onset rate delta_dot_minus (Eq. 40): see ContactState.  Default rule 'paper': the value is
-the penetration rate at the first accepted step with delta > 0 after a step without
-contact (the paper's Eq. 40); rule 'interpolate' takes the rate linearly interpolated
-to the crossing delta = 0 between the last accepted step and the current one.
-Either is floored at ``params.delta_dot_minus_floor`` (1e-4 m/s).
-
-Jacobian (contact_jacobian): fully analytic, normal and friction parts, including the
-dependence of delta_dot_minus on the trial state at an onset step.  Layout: a 4 x 10
-matrix, rows OUTPUTS = (F_x, F_y, M_j, M_b), columns INPUTS =
-(r_b x, r_b y, r_j x, r_j y, v_b x, v_b y, v_j x, v_j y, omega_b, omega_j); the kinks of
-the clip F_n >= 0 and of the c_d ramp are one-sided (derivative of the active branch).
+* :class:`ClearanceParams`: radii, stiffness K (Eq. 41 from the joint materials,
+  K = 4 / (3 pi (s_j + s_b)) sqrt(R_j R_b / (R_b - R_j)), s_k = (1 - nu_k^2) / (pi E_k),
+  or set directly), restitution C_e, friction c_f, v_0, v_1, the onset-rate floor;
+* :class:`ContactState`: the onset bookkeeping of one joint (rules 'paper', Eq. 40:
+  the rate at the first accepted step with delta > 0; 'interpolate': the rate linearly
+  interpolated to the crossing delta = 0);
+* :func:`contact_force` / :func:`contact_jacobian`: F on the journal (-F on the bearing),
+  the centre moments M_j, M_b, and the analytic 4 x 10 Jacobian with rows OUTPUTS =
+  (F_x, F_y, M_j, M_b) and columns INPUTS = (r_b, r_j, v_b, v_j, omega_b, omega_j),
+  including the onset rate's dependence on the trial state at an onset step.
 """
 from __future__ import annotations
 
@@ -44,6 +23,8 @@ from dataclasses import dataclass, replace
 from typing import NamedTuple, Union
 
 import numpy as np
+
+from spacecraft_sim.model import laws
 
 #: Young's modulus [Pa] and Poisson's ratio of the joint materials (model-spec, Joints).
 MATERIALS = {
@@ -122,36 +103,20 @@ class ClearanceParams:
         return replace(self, **kw)
 
 
-def friction_ramp(speed: float, v_0: float, v_1: float) -> float:
-    """Dynamic correction coefficient c_d of Eq. 43 for a sliding speed |v_t| >= 0."""
-    if speed <= v_0:
-        return 0.0
-    if speed >= v_1:
-        return 1.0
-    return (speed - v_0) / (v_1 - v_0)
-
-
-def normal_force(delta: float, delta_dot: float, K: float, C_e: float,
-                 delta_dot_minus: float) -> float:
-    """Lankarani-Nikravesh normal force of Eq. 39 (exponent 1.5), 0 without contact, >= 0."""
-    if delta <= 0.0:
-        return 0.0
-    f = K * delta ** 1.5 * (1.0 + 3.0 * (1.0 - C_e * C_e) * delta_dot / (4.0 * delta_dot_minus))
-    return max(f, 0.0)
-
-
 class ContactState:
-    """Onset bookkeeping for delta_dot_minus (Eq. 40), one per joint, owned by the integrator.
+    """Onset bookkeeping for delta_dot_minus (Eq. 40) of one joint, owned by the integrator.
 
-    Call ``onset_rate`` (or pass the state as ``onset`` to contact_force/contact_jacobian)
-    for every trial evaluation of a step, and ``accept(delta, delta_dot)`` once the step
-    converged.  While the last accepted step was in contact the stored onset rate is used.
-    Otherwise the trial evaluation is a (potential) onset step and the rate follows the
-    rule: 'paper' -> the trial penetration rate itself (Eq. 40: delta_dot(t_n+1));
-    'interpolate' -> linear interpolation of delta_dot to delta = 0 between the last
-    accepted step and the trial.  ``accept`` freezes that value at the first accepted step
-    with delta > 0 and clears it when an accepted step has delta <= 0.  Use ``copy`` to
-    snapshot before a step that may be rejected.
+    ``st`` = (in contact 0/1, frozen onset rate, last accepted delta, its rate) is the state
+    of ``laws.onset_rate`` / ``laws.onset_accept``. Call ``onset_rate`` (or pass the state
+    as ``onset`` to contact_force/contact_jacobian) for every trial evaluation of a step,
+    and ``accept(delta, delta_dot)`` once the step converged. While the last accepted step
+    was in contact the frozen onset rate is used. Otherwise the trial evaluation is a
+    (potential) onset step and the rate follows the rule: 'paper' -> the trial penetration
+    rate itself (Eq. 40: delta_dot(t_n+1)); 'interpolate' -> linear interpolation of
+    delta_dot to delta = 0 between the last accepted step and the trial. ``accept``
+    freezes that value at the first accepted step with delta > 0 and clears it when an
+    accepted step has delta <= 0. Use ``copy`` to snapshot before a step that may be
+    rejected.
     """
 
     def __init__(self, floor: float = 1e-4, rule: str = 'paper'):
@@ -159,42 +124,65 @@ class ContactState:
             raise ValueError("rule must be 'paper' or 'interpolate'")
         self.floor = float(floor)
         self.rule = rule
-        self.in_contact = False
-        self.delta_dot_minus = None  # frozen onset rate while in contact
-        self.prev_delta = -math.inf  # last accepted penetration and rate
-        self.prev_delta_dot = 0.0
+        self.st = np.array([0.0, math.nan, -math.inf, 0.0])
+
+    @property
+    def interpolate(self) -> bool:
+        return self.rule == 'interpolate'
+
+    @property
+    def in_contact(self) -> bool:
+        return bool(self.st[0])
+
+    @in_contact.setter
+    def in_contact(self, value: bool) -> None:
+        self.st[0] = 1.0 if value else 0.0
+
+    @property
+    def delta_dot_minus(self):
+        """The frozen onset rate while in contact, else None."""
+        return float(self.st[1]) if self.st[0] else None
+
+    @delta_dot_minus.setter
+    def delta_dot_minus(self, value) -> None:
+        self.st[1] = math.nan if value is None else float(value)
+
+    @property
+    def prev_delta(self) -> float:
+        return float(self.st[2])
+
+    @prev_delta.setter
+    def prev_delta(self, value: float) -> None:
+        self.st[2] = float(value)
+
+    @property
+    def prev_delta_dot(self) -> float:
+        return float(self.st[3])
+
+    @prev_delta_dot.setter
+    def prev_delta_dot(self, value: float) -> None:
+        self.st[3] = float(value)
 
     def copy(self) -> 'ContactState':
         s = ContactState(self.floor, self.rule)
-        s.__dict__.update(self.__dict__)
+        s.st[:] = self.st
         return s
+
+    def law_parameters(self, p: ClearanceParams) -> np.ndarray:
+        """The ``par`` vector of ``laws.contact_law`` for this state's floor and rule."""
+        return np.array([p.R_j, p.R_b, p.K, p.C_e, p.c_f, p.v_0, p.v_1, self.floor,
+                         1.0 if self.interpolate else 0.0])
 
     def onset_rate(self, delta: float, delta_dot: float):
         """(delta_dot_minus, d/d delta, d/d delta_dot) to use for a trial (delta, delta_dot)."""
-        if self.in_contact:
-            return self.delta_dot_minus, 0.0, 0.0
-        if self.rule == 'interpolate' and math.isfinite(self.prev_delta) and delta > 0.0:
-            d0, v0 = self.prev_delta, self.prev_delta_dot
-            span = delta - d0
-            s = -d0 / span
-            v = v0 + s * (delta_dot - v0)
-            dv_ddelta, dv_drate = (delta_dot - v0) * d0 / (span * span), s
-        else:
-            v, dv_ddelta, dv_drate = delta_dot, 0.0, 1.0
-        if v <= self.floor:
-            return self.floor, 0.0, 0.0
-        return v, dv_ddelta, dv_drate
+        return laws.onset_rate(self.st, self.floor, self.interpolate, float(delta),
+                               float(delta_dot))
 
-    def accept(self, delta: float, delta_dot: float) -> None:
-        """Record a converged step's penetration and rate (freezes/clears the onset rate)."""
-        if delta > 0.0:
-            if not self.in_contact:
-                self.delta_dot_minus = self.onset_rate(delta, delta_dot)[0]
-                self.in_contact = True
-        else:
-            self.in_contact = False
-            self.delta_dot_minus = None
-        self.prev_delta, self.prev_delta_dot = float(delta), float(delta_dot)
+    def accept(self, delta: float, delta_dot: float) -> bool:
+        """Record a converged step's penetration and rate (freezes/clears the onset rate);
+        True when contact started at this step."""
+        return laws.onset_accept(self.st, self.floor, self.interpolate, float(delta),
+                                 float(delta_dot))
 
 
 Onset = Union[float, ContactState]
@@ -229,91 +217,23 @@ class ContactJacobian(NamedTuple):
         return self.J[ROWS[output], COLS[input_]]
 
 
-def _onset(onset: Onset, delta: float, delta_dot: float, floor: float):
-    if isinstance(onset, ContactState):
-        return onset.onset_rate(delta, delta_dot)
-    return max(float(onset), floor), 0.0, 0.0
-
-
 def _evaluate(r_b, v_b, omega_b, r_j, v_j, omega_j, p: ClearanceParams, onset: Onset,
               jac: bool):
+    if isinstance(onset, ContactState):
+        par, st = onset.law_parameters(p), onset.st
+    else:      # a fixed onset rate: the state of a contact in progress with that rate
+        par = ContactState(p.delta_dot_minus_floor).law_parameters(p)
+        st = np.array([1.0, max(float(onset), p.delta_dot_minus_floor), math.nan, 0.0])
     dx, dy = float(r_j[0]) - float(r_b[0]), float(r_j[1]) - float(r_b[1])
-    wx, wy = float(v_j[0]) - float(v_b[0]), float(v_j[1]) - float(v_b[1])
     e = math.hypot(dx, dy)
-    delta = e - p.c
-    zeros = np.zeros(2)
-    if e == 0.0:
-        res = ContactResult(zeros, 0.0, 0.0, delta, 0.0, 0.0, 0.0, 0.0, False, zeros, math.nan)
-        return res, (np.zeros((4, 10)) if jac else None)
-    nx, ny = dx / e, dy / e
-    tx, ty = -ny, nx
-    rate = nx * wx + ny * wy
-    v_t = tx * wx + ty * wy + float(omega_j) * p.R_j - float(omega_b) * p.R_b
-    if delta <= 0.0:
-        res = ContactResult(zeros, 0.0, 0.0, delta, rate, 0.0, 0.0, v_t, False,
-                            np.array([nx, ny]), math.nan)
-        return res, (np.zeros((4, 10)) if jac else None)
-
-    ddm, ddm_dd, ddm_dr = _onset(onset, delta, rate, p.delta_dot_minus_floor)
-    b = 3.0 * (1.0 - p.C_e * p.C_e) / 4.0
-    k15 = p.K * delta ** 1.5
-    bracket = 1.0 + b * rate / ddm
-    F_n = k15 * bracket
-    clipped = F_n <= 0.0
-    if clipped:
-        F_n = 0.0
-    speed = abs(v_t)
-    sgn = 1.0 if v_t > 0.0 else -1.0
-    c_d = friction_ramp(speed, p.v_0, p.v_1)
-    g = -p.c_f * c_d * sgn  # F_t = g(v_t) F_n
-    F_t = g * F_n
-    Fx, Fy = -F_n * nx + F_t * tx, -F_n * ny + F_t * ty
-    lam_j, lam_b = 0.5 * (p.R_b + p.R_j - e), 0.5 * (p.R_b + p.R_j + e)
-    res = ContactResult(np.array([Fx, Fy]), lam_j * F_t, -lam_b * F_t, delta, rate, F_n, F_t,
-                        v_t, True, np.array([nx, ny]), ddm)
-    if not jac:
-        return res, None
-
-    # In 2D  I - n n^T = t t^T, so  dn/dd = t t^T / e  and  dt/dd = -n t^T / e; every
-    # derivative with respect to d is written as  a n^T + b t^T.  z = (d, w, omega_b, omega_j)
-    # with w = v_j - v_b; d and w enter as +z for the journal and -z for the bearing.
-    wt = tx * wx + ty * wy
-    if clipped:
-        alpha = beta = 0.0
-    else:  # dF_n = alpha d(delta) + beta d(delta_dot), incl. a trial-dependent onset rate
-        alpha = 1.5 * p.K * delta ** 0.5 * bracket - k15 * b * rate / ddm ** 2 * ddm_dd
-        beta = k15 * b * (1.0 / ddm - rate / ddm ** 2 * ddm_dr)
-    gp = -p.c_f / (p.v_1 - p.v_0) if p.v_0 < speed < p.v_1 else 0.0  # dg/dv_t
-    Fgp = F_n * gp
-    # d(delta)/dd = n^T, d(delta_dot)/dd = (wt/e) t^T, d(v_t)/dd = -(rate/e) t^T
-    Fn_d = (alpha, beta * wt / e)                                   # dF_n/dd   (n, t)
-    Ft_d = (g * alpha, g * beta * wt / e - Fgp * rate / e)          # dF_t/dd   (n, t)
-    Ft_w = (g * beta, Fgp)                                          # dF_t/dw   (n, t)
-    Ft_o = (-Fgp * p.R_b, Fgp * p.R_j)                              # dF_t/d(omega_b, omega_j)
-    # dF/dd = -n dFn/dd - (F_n/e) t t^T + t dFt/dd - (F_t/e) n t^T, as sum C_ab a b^T
-    F_d = (-Fn_d[0], -Fn_d[1] - F_t / e, Ft_d[0], Ft_d[1] - F_n / e)
-    F_w = (-beta, 0.0, Ft_w[0], Ft_w[1])                            # -n beta n^T + t dFt/dw
-
-    def mat(C):  # C_nn n n^T + C_nt n t^T + C_tn t n^T + C_tt t t^T -> rows (x, y)
-        ux, uy = C[0] * nx + C[1] * tx, C[0] * ny + C[1] * ty      # coefficient of n
-        sx, sy = C[2] * nx + C[3] * tx, C[2] * ny + C[3] * ty      # coefficient of t
-        return (nx * ux + tx * sx, nx * uy + tx * sy), (ny * ux + ty * sx, ny * uy + ty * sy)
-
-    def vec(c):  # c_n n^T + c_t t^T
-        return c[0] * nx + c[1] * tx, c[0] * ny + c[1] * ty
-
-    (Fxd, Fyd), (Fxw, Fyw) = mat(F_d), mat(F_w)
-    Mj_d = vec((lam_j * Ft_d[0] - 0.5 * F_t, lam_j * Ft_d[1]))
-    Mb_d = vec((-lam_b * Ft_d[0] - 0.5 * F_t, -lam_b * Ft_d[1]))
-    Mj_w, Mb_w = vec((lam_j * Ft_w[0], lam_j * Ft_w[1])), vec((-lam_b * Ft_w[0], -lam_b * Ft_w[1]))
-    rows = []
-    for zd, zw, zo in ((Fxd, Fxw, (tx * Ft_o[0], tx * Ft_o[1])),
-                       (Fyd, Fyw, (ty * Ft_o[0], ty * Ft_o[1])),
-                       (Mj_d, Mj_w, (lam_j * Ft_o[0], lam_j * Ft_o[1])),
-                       (Mb_d, Mb_w, (-lam_b * Ft_o[0], -lam_b * Ft_o[1]))):
-        rows.append((-zd[0], -zd[1], zd[0], zd[1], -zw[0], -zw[1], zw[0], zw[1], zo[0], zo[1]))
-    J = np.array(rows)
-    return res, J
+    J = np.zeros((4, 10))
+    Fx, Fy, M_j, M_b, delta, rate, F_n, F_t, v_t, ddm, inside = laws.contact_law(
+        par, st, dx, dy, float(v_j[0]) - float(v_b[0]), float(v_j[1]) - float(v_b[1]),
+        float(omega_b), float(omega_j), J, jac)
+    n = np.array([dx / e, dy / e]) if e > 0.0 else np.zeros(2)
+    res = ContactResult(np.array([Fx, Fy]), M_j, M_b, delta, rate, F_n, F_t, v_t,
+                        bool(inside), n, ddm)
+    return res, (J if jac else None)
 
 
 def contact_force(r_b, v_b, omega_b, r_j, v_j, omega_j, params: ClearanceParams,

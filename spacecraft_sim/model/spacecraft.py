@@ -15,17 +15,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spacecraft_sim.model.angles import angle_gradient, angle_hessian
-from spacecraft_sim.model.chain import Chain
 from spacecraft_sim.config.loader import Config
+from spacecraft_sim.model.angles import direction_gradient, direction_hessian
+from spacecraft_sim.model.chain import Chain
 from spacecraft_sim.model.latch import Latches
+from spacecraft_sim.model.laws import pd_torque
 from spacecraft_sim.model.springs import SpringsAndCable
 
 
 @dataclass
 class HubTorque:
-    """Torque on the hub about Z: a held command plus, optionally, the PD law of Sec. 6,
-    tau_c = K_p (psi_ref - psi) - K_d psi_dot (psi_dot_ref = 0)."""
+    """Torque on the hub about Z: a held command plus, optionally, the PD law of Sec. 6
+    (``laws.pd_torque``: tau_c = K_p (psi_ref - psi) - K_d psi_dot, psi_dot_ref = 0)."""
 
     command: float = 0.0
     pd: bool = False
@@ -37,8 +38,8 @@ class HubTorque:
         """(tau, d tau / d psi, d tau / d psi_dot)."""
         if not self.pd:
             return self.command, 0.0, 0.0
-        return (self.command + self.kp * (self.yaw_ref - psi) - self.kd * psi_dot,
-                -self.kp, -self.kd)
+        return (pd_torque(float(psi), float(psi_dot), float(self.kp), float(self.kd),
+                          float(self.yaw_ref), float(self.command)), -self.kp, -self.kd)
 
 
 class SpacecraftModel:
@@ -96,12 +97,11 @@ class SpacecraftModel:
         Cv = G.T @ dtau_v @ G
         # hub torque through the hub direction d_h = r_j - r_i
         Dh = self.chain.D_hub
-        d = (Dh @ q)[None, :]
-        g = angle_gradient(d)[0] @ Dh
+        g = direction_gradient(Dh, q)
         tau_h, dpsi, dpsidot = self.hub_torque(self.yaw(q) if self.hub_torque.pd else 0.0, g @ v)
         if tau_h or dpsi or dpsidot:
             Q += tau_h * g
-            Kq += dpsi * np.outer(g, g) + tau_h * (Dh.T @ angle_hessian(d)[0] @ Dh)
+            Kq += dpsi * np.outer(g, g) + tau_h * direction_hessian(Dh, q)
             Cv += dpsidot * np.outer(g, g)
         for sl, beam in self.beams:
             Q[sl] -= beam.elastic_force(q[sl])

@@ -3,14 +3,17 @@
 Torques act on a joint's two bodies equal and opposite, positive in the sense that increases
 that joint's deployment angle theta (model-spec, Mechanisms).
 
-* torsion spring k:  tau_s = k_s (theta_0 - theta),  V = k_s (theta_0 - theta)^2 / 2;
-* closed cable loop: V = K_c |C theta|^2 / 2 with the coupling rows of C
-  (2 theta_1 - theta_2) and, for longer chains, (theta_(k-1) - theta_k), k >= 3;
+* torsion spring k (``laws.spring_torque``): tau_s = k_s (theta_0 - theta),
+  V = k_s (theta_0 - theta)^2 / 2;
+* closed cable loop (``laws.cable_loop_torque``): V = K_c |C theta|^2 / 2 with the coupling
+  rows of C (2 theta_1 - theta_2) and, for longer chains, (theta_(k-1) - theta_k), k >= 3;
   tau_ccl = -K_c C^T C theta. "CCL torque" means tau_ccl of joint 2 = K_c (2 theta_1 - theta_2).
 """
 from __future__ import annotations
 
 import numpy as np
+
+from spacecraft_sim.model.laws import cable_loop_torque, spring_torque
 
 
 def ccl_coupling(n_joints: int) -> np.ndarray:
@@ -33,18 +36,24 @@ class SpringsAndCable:
     def __init__(self, stiffness: np.ndarray, free_angle: np.ndarray, k_ccl: float):
         self.k = np.asarray(stiffness, float)
         self.theta0 = np.asarray(free_angle, float)
-        self.C = ccl_coupling(len(self.k))
+        self.C = np.ascontiguousarray(ccl_coupling(len(self.k)))
         self.k_ccl = float(k_ccl)
         self.slope = -np.diag(self.k) - self.k_ccl * self.C.T @ self.C    # d tau / d theta
 
     def spring_torque(self, theta: np.ndarray) -> np.ndarray:
-        return self.k * (self.theta0 - theta)
+        theta = np.asarray(theta, float)
+        return np.array([spring_torque(k, t0, t) for k, t0, t in zip(self.k, self.theta0, theta)])
 
     def ccl_torque(self, theta: np.ndarray) -> np.ndarray:
-        return -self.k_ccl * self.C.T @ (self.C @ theta)
+        tau = np.zeros(len(self.k))
+        cable_loop_torque(self.C, self.k_ccl, np.ascontiguousarray(theta, float), tau)
+        return tau
 
     def torque(self, theta: np.ndarray) -> np.ndarray:
-        return self.spring_torque(theta) + self.ccl_torque(theta)
+        theta = np.ascontiguousarray(theta, float)
+        tau = self.spring_torque(theta)
+        cable_loop_torque(self.C, self.k_ccl, theta, tau)
+        return tau
 
     def potential(self, theta: np.ndarray) -> float:
         c = self.C @ theta

@@ -46,9 +46,7 @@ def numba_available() -> bool:
 
 
 def fast_path_unsupported(cfg) -> str | None:
-    """Why the numba path cannot run this configuration (None: it can)."""
-    if cfg['panels.model'] == 'flexible' and cfg['panels.damping'] != 0.0:
-        return 'structural damping of flexible panels is not in the numba path yet'
+    """Why the numba path cannot run this configuration (None: it serves every one)."""
     return None
 
 

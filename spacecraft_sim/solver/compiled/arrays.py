@@ -40,27 +40,23 @@ def _port_indices(port) -> list:
 
 
 def clearance_arrays(model):
-    """(cl_pos, cl_dir, cl_par, cl_state, cl_out) of kernel_clearance.py."""
+    """(cl_pos, cl_dir, cl_par, cl_state, cl_out) of ``compiled/contact.py``."""
     cs = model.contacts
     pos = np.zeros((len(cs), 4), np.int64)
     dirs = np.zeros((len(cs), 8), np.int64)
-    par = np.zeros((len(cs), 8))
+    par = np.zeros((len(cs), 9))
     for c, joint in enumerate(cs):
         b, j = joint.ports
         pos[c] = [int(i) for i in b.pos] + [int(i) for i in j.pos]
         dirs[c] = _port_indices(b) + _port_indices(j)
-        p = joint.params
-        par[c] = (p.R_j, p.R_b, p.K, p.C_e, p.c_f, p.v_0, p.v_1, p.delta_dot_minus_floor)
+        par[c] = joint.state.law_parameters(joint.params)
     return pos, dirs, par, np.zeros((len(cs), 4)), np.zeros((len(cs), 4))
 
 
 def contacts_to_arrays(model, state, out, peak=None) -> None:
     """Copy the ClearanceJoint objects' onset state and outputs into the kernel arrays."""
     for c, joint in enumerate(model.contacts):
-        s = joint.state
-        ddm = s.delta_dot_minus
-        state[c] = (1.0 if s.in_contact else 0.0, np.nan if ddm is None else ddm,
-                    s.prev_delta, s.prev_delta_dot)
+        state[c] = joint.state.st
         out[c, :3] = (joint.normal_force, joint.penetration, joint.n_impacts)
         if peak is not None:
             out[c, 3] = peak[joint.joint - 1]
@@ -69,10 +65,7 @@ def contacts_to_arrays(model, state, out, peak=None) -> None:
 def contacts_from_arrays(model, state, out, peak=None) -> None:
     """The inverse of :func:`contacts_to_arrays` after a compiled call."""
     for c, joint in enumerate(model.contacts):
-        s = joint.state
-        s.in_contact = bool(state[c, 0])
-        s.delta_dot_minus = float(state[c, 1]) if s.in_contact else None
-        s.prev_delta, s.prev_delta_dot = float(state[c, 2]), float(state[c, 3])
+        joint.state.st[:] = state[c]
         joint.normal_force, joint.penetration = float(out[c, 0]), float(out[c, 1])
         joint.n_impacts = int(out[c, 2])
         if peak is not None:
@@ -80,7 +73,7 @@ def contacts_from_arrays(model, state, out, peak=None) -> None:
 
 
 def build_arrays(model, pos=None, kl=None, ku=None, pd_override=None, coupled=True):
-    """kernels.FastArrays of a SpacecraftModel."""
+    """The :class:`~spacecraft_sim.solver.compiled.assemble.FastArrays` of a SpacecraftModel."""
     from spacecraft_sim.solver.compiled.assemble import FastArrays
     chain = model.chain
     n, m = model.n, model.n_constraints
@@ -94,11 +87,12 @@ def build_arrays(model, pos=None, kl=None, ku=None, pd_override=None, coupled=Tr
             beams.append(b.beam)
     if beams:
         b0 = beams[0]
-        if any((b.n_el, b.EA) != (b0.n_el, b0.EA) for b in beams):
+        if any((b.n_el, b.EA, b.damping) != (b0.n_el, b0.EA, b0.damping) for b in beams):
             raise ValueError('the fast path assumes identical panels')
-        n_el, gw, gdS, EA = b0.n_el, b0.gauss.w.copy(), b0.gauss.dS.copy(), b0.EA
+        n_el, gw, gdS, EA, damp = (b0.n_el, b0.gauss.w.copy(), b0.gauss.dS.copy(), b0.EA,
+                                   b0.damping)
     else:
-        n_el, gw, gdS, EA = 0, np.zeros(1), np.zeros((1, 4)), 0.0
+        n_el, gw, gdS, EA, damp = 0, np.zeros(1), np.zeros((1, 4)), 0.0, 0.0
     amap = chain.joint_angles
     sp, lt, hub = model.springs, model.latches, model.hub_torque
     pd = hub.pd if pd_override is None else pd_override
@@ -123,7 +117,7 @@ def build_arrays(model, pos=None, kl=None, ku=None, pd_override=None, coupled=Tr
         lat_par=np.array([lt.k, lt.e, lt.cmax, lt.d, lt.gap, lt.ramp_start, lt.ramp_end], float),
         hub_par=np.array([1.0 if pd else 0.0, hub.kp, hub.kd, hub.yaw_ref], float),
         beam_start=np.array(starts, np.int64), n_el=int(n_el), gw=gw,
-        gdS=np.ascontiguousarray(gdS), EA=float(EA),
+        gdS=np.ascontiguousarray(gdS), EA=float(EA), damp=float(damp),
         pos=np.asarray(pos, np.int64), kl=int(kl), ku=int(ku), coupled=bool(coupled),
         **dict(zip(('cl_pos', 'cl_dir', 'cl_par', 'cl_state', 'cl_out'), clearance_arrays(model))),
         max_pen=float(model.cfg['solver.max_penetration']),

@@ -1,7 +1,8 @@
-"""Compiled (numba) assembly of the fast path: joint angles, latch torques, springs and cable
-loop, hub torque, ANCF elastic forces, constraints, and the Newton residual and iteration
-matrix of one Newmark iterate (the same equations as ``model.py``, ``chain.py``; see
-``kernels.py`` for how they are used and ``fast_model.py`` for the arrays).
+"""Compiled assembly of the fast path: joint angles, latch torques, springs and cable loop,
+hub torque, ANCF elastic and damping forces, constraints, and the Newton residual and
+iteration matrix of one Newmark iterate (the equations of ``model/spacecraft.py`` and
+``model/chain.py``; the laws are those of ``model/laws.py``). ``solver/compiled/arrays.py``
+builds the :class:`FastArrays`; ``solver/compiled/loop.py`` uses the assembly.
 """
 from __future__ import annotations
 
@@ -9,11 +10,10 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
-
-from spacecraft_sim.jit.cache import configure
-
-configure()      # before the first @njit(cache=True): see numba_cache.py
+from spacecraft_sim.jit import jit
+from spacecraft_sim.model.laws import (angle_between, angle_gradient, angle_hessian,
+                                       cable_loop_torque, direction_angle, latch_torque,
+                                       pd_torque, spring_torque, unwrap)
 
 FastArrays = namedtuple('FastArrays', [
     'n', 'm',                                   # coordinates, constraints
@@ -27,10 +27,11 @@ FastArrays = namedtuple('FastArrays', [
     'lat_angle', 'lat_par',                     # latch angles; (K, e, Cmax, d, gap, r0, r1)
     'hub_par',                                  # (pd, kp, kd, yaw_ref_control)
     'beam_start', 'n_el', 'gw', 'gdS', 'EA',    # ANCF panels
+    'damp',                                     # their Kelvin-Voigt damping coefficient [s]
     'pos',                                      # coordinate/constraint -> matrix row/column
     'kl', 'ku',                                 # band widths of the ordered matrix
     'coupled',                                  # matrix keeps the off-diagonal joint terms
-    'cl_pos', 'cl_dir', 'cl_par',               # clearance joints (kernel_clearance.py)
+    'cl_pos', 'cl_dir', 'cl_par',               # clearance joints (compiled/contact.py)
     'cl_state', 'cl_out',                       # their mutable onset state and outputs
     'max_pen',                                  # solver.max_penetration [m]
     'max_vv',                                   # solver.max_velocity_violation [m/s]
@@ -53,12 +54,7 @@ _DSGN = np.array([1.0, 1.0, -1.0, -1.0])
 _DCMP = np.array([0, 1, 0, 1])
 
 
-@njit(cache=True, error_model='numpy')
-def _wrap(x):
-    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
-
-
-@njit(cache=True, error_model='numpy')
+@jit
 def _direction(P, q, m):
     di = P.dir_idx[m]
     dx = q[di[0]]
@@ -70,60 +66,29 @@ def _direction(P, q, m):
     return dx, dy
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def joint_angles(P, q, theta_ref, theta):
     """theta_k, unwrapped against theta_ref (AngleMap.angles)."""
     for k in range(len(P.ang_a)):
         ax, ay = _direction(P, q, P.ang_a[k])
         bx, by = _direction(P, q, P.ang_b[k])
-        rel = math.atan2(ay * bx - ax * by, ax * bx + ay * by)
-        th = P.ang_off[k] + P.ang_sign[k] * rel
-        theta[k] = theta_ref[k] + _wrap(th - theta_ref[k])
+        th = P.ang_off[k] + P.ang_sign[k] * angle_between(ax, ay, bx, by)
+        theta[k] = unwrap(th, theta_ref[k])
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def hub_yaw(P, q, yaw_ref):
+    """Hub yaw psi = alpha_hub - pi/4 (``Chain.yaw``), unwrapped against yaw_ref."""
     dx, dy = _direction(P, q, 0)
-    psi = math.atan2(dy, dx) - np.pi / 4
-    return yaw_ref + _wrap(psi - yaw_ref)
+    return unwrap(direction_angle(dx, dy) - np.pi / 4, yaw_ref)
 
 
-@njit(cache=True, error_model='numpy')
-def _step_fn(x, x0, h0, x1, h1):
-    s = (x - x0) / (x1 - x0)
-    s = min(max(s, 0.0), 1.0)
-    value = h0 + (h1 - h0) * s * s * (3.0 - 2.0 * s)
-    slope = (h1 - h0) * 6.0 * s * (1.0 - s) / (x1 - x0) if 0.0 < s < 1.0 else 0.0
-    return value, slope
-
-
-@njit(cache=True, error_model='numpy')
-def _bistop(x, xdot, x3, x4, k, e, cmax, d):
-    below = x < x3
-    above = x > x4
-    if not (below or above):
-        return 0.0, 0.0, 0.0
-    if below:
-        pen = x3 - x
-        c, dc = _step_fn(x, x3 - d, cmax, x3, 0.0)
-        spring = k * pen ** e
-    else:
-        pen = x - x4
-        c, dc = _step_fn(x, x4, 0.0, x4 + d, cmax)
-        spring = -k * pen ** e
-    dspring = -k * e * pen ** (e - 1.0)
-    raw = spring - xdot * c
-    if (below and raw > 0.0) or (above and raw < 0.0):
-        return raw, dspring - xdot * dc, -c
-    return 0.0, 0.0, 0.0
-
-
-@njit(cache=True, error_model='numpy')
+@jit
 def _add(J, P, i, j, x):
     J[P.pos[i], P.pos[j]] += x
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r, J, want_jac,
              coupling):
     """Residual r = [bh2 (M a - Q) + Phi_q^T mu; Phi] (natural order) and, if want_jac, the
@@ -152,8 +117,7 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
         for side in range(2):
             mdir = P.ang_a[k] if side == 0 else P.ang_b[k]
             dx, dy = _direction(P, q, mdir)
-            r2 = dx * dx + dy * dy
-            gx, gy = -dy / r2, dx / r2
+            gx, gy = angle_gradient(dx, dy)
             s = P.ang_sign[k] * (1.0 if side == 0 else -1.0)
             for c in range(4):
                 col = P.dir_idx[mdir, c]
@@ -170,13 +134,8 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
     # --- springs + cable loop + latches ----------------------------------------------
     tau = W.tau
     for k in range(k_j):
-        tau[k] = P.sp_k[k] * (P.sp_th0[k] - theta[k])
-    for row in range(P.C.shape[0]):
-        ct = 0.0
-        for k in range(k_j):
-            ct += P.C[row, k] * theta[k]
-        for k in range(k_j):
-            tau[k] -= P.k_ccl * P.C[row, k] * ct
+        tau[k] = spring_torque(P.sp_k[k], P.sp_th0[k], theta[k])
+    cable_loop_torque(P.C, P.k_ccl, theta, tau)
     dtau, dtau_v = W.dtau, W.dtau_v
     dtau[:, :] = P.slope
     dtau_v[:] = 0.0
@@ -188,13 +147,11 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
         lp = P.lat_par
         for k in range(k_j):
             if engaged[k]:
-                tl = P.lat_angle[k]
-                w, dw = _step_fn(theta[k], tl - lp[5], 0.0, tl - lp[6], 1.0)
-                b, db, dbv = _bistop(theta[k], theta_dot[k], tl - lp[4], tl + lp[4],
-                                     lp[0], lp[1], lp[2], lp[3])
-                tau[k] += w * b
-                dtau[k, k] += dw * b + w * db
-                dtau_v[k] = w * dbv
+                t_l, dt_l, dt_lv = latch_torque(theta[k], theta_dot[k], P.lat_angle[k], lp[0],
+                                                lp[1], lp[2], lp[3], lp[4], lp[5], lp[6])
+                tau[k] += t_l
+                dtau[k, k] += dt_l
+                dtau_v[k] = dt_lv
     for k in range(k_j):
         for c in range(8):
             if gcol[k, c] >= 0:
@@ -232,8 +189,7 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
                 _add_dir_hessian(P, J, q, mdir, -bh2 * wm[mdir])
     # --- hub torque (command, PD) through the hub direction -------------------------
     hx, hy = _direction(P, q, 0)
-    hr2 = hx * hx + hy * hy
-    hgx, hgy = -hy / hr2, hx / hr2
+    hgx, hgy = angle_gradient(hx, hy)
     psi_dot = 0.0
     for c in range(4):
         col = P.dir_idx[0, c]
@@ -241,7 +197,7 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
             psi_dot += _DSGN[c] * (hgx if _DCMP[c] == 0 else hgy) * v[col]
     if P.hub_par[0] != 0.0:
         psi = hub_yaw(P, q, yaw_ref)
-        tau_h = command + P.hub_par[1] * (P.hub_par[3] - psi) - P.hub_par[2] * psi_dot
+        tau_h = pd_torque(psi, psi_dot, P.hub_par[1], P.hub_par[2], P.hub_par[3], command)
         dpsi, dpsidot = -P.hub_par[1], -P.hub_par[2]
     else:
         tau_h, dpsi, dpsidot = command, 0.0, 0.0
@@ -300,6 +256,8 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
                 for i in range(8):
                     for j in range(8):
                         _add(J, P, o + i, o + j, Ke[i, j])
+    if P.damp != 0.0:
+        add_ancf_damping(P, Ke, q, v, bh2, gh, Q, J, want_jac)
     for i in range(n):
         s = 0.0
         for p in range(P.Kb_ptr[i], P.Kb_ptr[i + 1]):
@@ -347,20 +305,18 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
         r[n + n_r + row] = phi
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def _add_dir_hessian(P, J, q, mdir, w):
     """J += w D_m^T (d^2 alpha / d d^2) D_m."""
     dx, dy = _direction(P, q, mdir)
     add_hessian_at(P, J, P.dir_idx[mdir], 0, dx, dy, w)
 
 
-@njit(cache=True, error_model='numpy')
+@jit
 def add_hessian_at(P, J, di, o, dx, dy, w):
     """J += w D^T (d^2 alpha / d d^2) D for the direction d = (dx, dy) whose (+x, +y, -x, -y)
     coordinate indices are di[o:o+4] (-1: absent)."""
-    r4 = (dx * dx + dy * dy) ** 2
-    hxx = 2.0 * dx * dy / r4
-    hxy = (dy * dy - dx * dx) / r4
+    hxx, hxy = angle_hessian(dx, dy)
     for c1 in range(4):
         i = di[o + c1]
         if i < 0:
@@ -374,3 +330,57 @@ def add_hessian_at(P, J, di, o, dx, dy, w):
             else:
                 h = hxy if _DCMP[c2] == 0 else -hxx
             _add(J, P, i, j, w * _DSGN[c1] * _DSGN[c2] * h)
+
+
+@jit
+def add_ancf_damping(P, Ke, q, v, bh2, gh, Q, J, want_jac):
+    """Kelvin-Voigt damping of the ANCF panels (``AncfBeam.damping_force``):
+
+        f_d = c (EA int S'^T r' (r' . v') dx + K_b v),   Q -= f_d,
+
+    and, if want_jac, bh2 d f_d / dq + gh d f_d / dv into J with
+    d f_d / dq = c EA int S'^T (r'.v' I + r' v'^T) S' dx,
+    d f_d / dv = c (EA int S'^T r' r'^T S' dx + K_b)  (c = P.damp; Ke is 8 x 8 scratch)."""
+    ng = len(P.gw)
+    for bi in range(len(P.beam_start)):
+        s0 = P.beam_start[bi]
+        for e in range(P.n_el):
+            o = s0 + 4 * e
+            if want_jac:
+                Ke[:, :] = 0.0
+            for g in range(ng):
+                rx = 0.0
+                ry = 0.0
+                vx = 0.0
+                vy = 0.0
+                for aa in range(4):
+                    rx += P.gdS[g, aa] * q[o + 2 * aa]
+                    ry += P.gdS[g, aa] * q[o + 2 * aa + 1]
+                    vx += P.gdS[g, aa] * v[o + 2 * aa]
+                    vy += P.gdS[g, aa] * v[o + 2 * aa + 1]
+                rate = rx * vx + ry * vy
+                cw = P.damp * P.EA * P.gw[g]
+                for aa in range(4):
+                    f = cw * rate * P.gdS[g, aa]
+                    Q[o + 2 * aa] -= f * rx
+                    Q[o + 2 * aa + 1] -= f * ry
+                if want_jac:
+                    for aa in range(4):
+                        for bb in range(4):
+                            base = cw * P.gdS[g, aa] * P.gdS[g, bb]
+                            Ke[2 * aa, 2 * bb] += base * (bh2 * (rate + rx * vx) + gh * rx * rx)
+                            Ke[2 * aa, 2 * bb + 1] += base * (bh2 * rx * vy + gh * rx * ry)
+                            Ke[2 * aa + 1, 2 * bb] += base * (bh2 * ry * vx + gh * ry * rx)
+                            Ke[2 * aa + 1, 2 * bb + 1] += base * (bh2 * (rate + ry * vy)
+                                                                  + gh * ry * ry)
+            if want_jac:
+                for i in range(8):
+                    for j in range(8):
+                        _add(J, P, o + i, o + j, Ke[i, j])
+    for i in range(P.n):
+        s = 0.0
+        for p in range(P.Kb_ptr[i], P.Kb_ptr[i + 1]):
+            s += P.Kb_val[p] * v[P.Kb_idx[p]]
+            if want_jac:
+                _add(J, P, i, P.Kb_idx[p], gh * P.damp * P.Kb_val[p])
+        Q[i] -= P.damp * s
