@@ -1,12 +1,14 @@
-"""NCF body, torque mapping, springs, cable loop, STEP and BISTOP against closed forms."""
+"""NCF body, torque mapping, joint angles, springs and cable loop, and the latch potential
+against closed forms (the scalar laws themselves: test_laws.py)."""
 import math
 
 import numpy as np
 import pytest
 
 from spacecraft_sim.model import ncf
-from spacecraft_sim.model.angles import AngleMap, angle_gradient, angle_hessian
-from spacecraft_sim.model.latch import Latches, bistop, step
+from spacecraft_sim.model.angles import AngleMap, direction_hessian
+from spacecraft_sim.model.latch import Latches
+from spacecraft_sim.model.laws import angle_gradient
 from spacecraft_sim.model.springs import SpringsAndCable
 
 
@@ -47,16 +49,24 @@ def test_torque_generalized_force_equals_the_force_pair_of_eqs_13_15():
     c1, c2 = (u[:2] @ d) / L**2, (u[:2] @ np.array([-d[1], d[0]])) / L**2
     pair = ncf.point_matrix(0.0, 0.0).T @ f - ncf.point_matrix(c1, c2).T @ f
     D = np.hstack([-np.eye(2), np.eye(2)])
-    ours = T * angle_gradient(d[None])[0] @ D
+    ours = T * np.array(angle_gradient(*d)) @ D
     assert ours == pytest.approx(pair, rel=1e-12, abs=1e-12)
 
 
-def test_angle_hessian_matches_finite_differences():
-    d = np.array([[0.3, -1.2]])
-    h = 1e-6
-    g = lambda x: angle_gradient(x[None])[0]
-    fd = np.array([(g(d[0] + h * e) - g(d[0] - h * e)) / (2 * h) for e in np.eye(2)]).T
-    assert angle_hessian(d)[0] == pytest.approx(fd, rel=1e-7)
+def test_direction_hessian_is_the_second_derivative_of_the_angle():
+    """d^2 alpha / dq^2 of d = r_j - r_i against central differences of atan2."""
+    D = np.hstack([-np.eye(2), np.eye(2)])
+    q = np.array([0.2, -0.1, 1.0, 0.5])
+    h = 1e-4
+
+    def alpha(x):
+        d = D @ x
+        return math.atan2(d[1], d[0])
+
+    E = np.eye(4) * h
+    fd = np.array([[(alpha(q + a + b) - alpha(q + a - b) - alpha(q - a + b) + alpha(q - a - b))
+                    / (4 * h * h) for b in E] for a in E])
+    assert direction_hessian(D, q) == pytest.approx(fd, abs=1e-6)
 
 
 def test_angles_unwrap_through_pi():
@@ -79,29 +89,6 @@ def test_springs_and_cable_loop_are_the_spec_torques():
     h = 1e-6
     fd = [-(sc.potential(th + h * e) - sc.potential(th - h * e)) / (2 * h) for e in np.eye(2)]
     assert sc.torque(th) == pytest.approx(fd, rel=1e-7)
-
-
-def test_adams_step_cubic():
-    v, dv = step(np.array([0.0, 0.25, 0.5, 1.0, 2.0]), 0.0, 1.0, 1.0, 3.0)
-    assert v == pytest.approx([1.0, 1 + 2 * 0.25**2 * 2.5, 2.0, 3.0, 3.0])
-    assert dv == pytest.approx([0.0, 2 * 6 * 0.25 * 0.75, 3.0, 0.0, 0.0])
-
-
-def test_bistop_branches():
-    k, e, c, d = 5e5, 1.5, 50.0, 1e-3
-    x3, x4 = -1e-3, 1e-3
-    # free band
-    assert bistop(np.array([0.0]), np.array([5.0]), x3, x4, k, e, c, d)[0] == 0.0
-    # beyond the upper stop by more than d, moving out: full damping
-    x, xd = x4 + 2e-3, 0.1
-    t = bistop(np.array([x]), np.array([xd]), x3, x4, k, e, c, d)[0][0]
-    assert t == pytest.approx(-k * 2e-3**1.5 - c * xd)
-    # below the lower stop, moving further down: pushes up
-    t = bistop(np.array([x3 - 4e-3]), np.array([-0.2]), x3, x4, k, e, c, d)[0][0]
-    assert t == pytest.approx(k * 4e-3**1.5 + c * 0.2)
-    # a stop never pulls: fast rebound with damping larger than spring is clipped to 0
-    t = bistop(np.array([x4 + 1e-5]), np.array([-100.0]), x3, x4, k, e, c, d)[0][0]
-    assert t == 0.0
 
 
 @pytest.mark.parametrize('offset', [-0.03, -0.02, -0.017, -0.013, -0.01, -0.005, -0.0011,

@@ -155,13 +155,9 @@ def test_outputs_work_on_the_fast_path(scenario, t_end):
         assert np.max(np.abs(r.contact_force)) > 1.0      # the contact forces were exercised
 
 
-def test_unsupported_configurations_fall_back_to_numpy(caplog):
-    damped = load_config('config/flexible_ideal.yaml', {'solver.backend': 'numba',
-                                                        'panels.damping': 1e-4})
-    with caplog.at_level('WARNING'):
-        sim = Simulation(damped)
-    assert type(sim.solver) is NewmarkBeta
-    assert 'damping' in caplog.text
+def test_damped_flexible_panels_match_numpy():
+    """Structural damping of the panels runs in the compiled path, like the numpy one."""
+    assert_same(pair('flexible_ideal', {'panels.damping': 1e-3}, 0.1))
 
 
 @pytest.mark.parametrize('scenario', ['rigid_clearance', 'flexible_clearance'])
