@@ -1,4 +1,5 @@
-"""Checks of the clearance-joint contact law (spacecraft_sim/clearance.py, paper Eqs. 31-43).
+"""Checks of the clearance-joint contact law (model/contact.py over laws.contact_law, paper
+Eqs. 31-43).
 
 Every assertion is against a number that does not come from the module: the stiffness
 values of the model spec / paper Sec. 7.5, Hertz's closed-form impact, the restitution

@@ -6,10 +6,10 @@ builds the :class:`FastArrays`; ``solver/compiled/loop.py`` uses the assembly.
 """
 from __future__ import annotations
 
-import math
 from collections import namedtuple
 
 import numpy as np
+
 from spacecraft_sim.jit import jit
 from spacecraft_sim.model.laws import (angle_between, angle_gradient, angle_hessian,
                                        cable_loop_torque, direction_angle, latch_torque,
