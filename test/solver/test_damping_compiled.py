@@ -112,3 +112,35 @@ def test_no_damping_leaves_the_assembly_unchanged(seed):
     Q_ref, Kq_ref, Cv_ref = model.forces(0.0, q, v)
     assert np.max(np.abs(Q - Q_ref)) <= 1e-12 * np.max(np.abs(Q_ref))
     assert np.max(np.abs(Cv - Cv_ref)) <= 1e-12 * (1.0 + np.max(np.abs(Cv_ref)))
+
+
+def test_interpreted_assembly_equals_the_compiled_one():
+    """The same kernel source run uncompiled (jit.interpreted), damping and PD on, every
+    latch engaged near its stop, and a clearance joint in contact."""
+    from spacecraft_sim.jit import interpreted
+    from spacecraft_sim.solver.compiled.contact import add_contacts
+    cfg = load_config('config/flexible_clearance.yaml', {'panels.damping': C_DAMP,
+                                                         'panels.elements': 2,
+                                                         'control.mode': 'pd'})
+    model = SpacecraftModel(cfg)
+    q, v = _state(model, seed=4)
+    n_c = np.array([0.6, 0.8])
+    for c in model.contacts:            # journal 5 um into its bearing, closing and sliding
+        b, j = c.ports
+        q[j.pos] = q[b.pos] + (c.params.c + 5e-6) * n_c
+        v[j.pos] = v[b.pos] + 0.01 * n_c + 0.02 * np.array([-n_c[1], n_c[0]])
+    P = build_arrays(model)
+    P = P._replace(lat_angle=np.ascontiguousarray(model.theta_ref - 0.0015))
+    n, m = model.n, model.n_constraints
+    out = []
+    for asm, con in ((assemble, add_contacts), (interpreted(assemble), interpreted(add_contacts))):
+        W = make_work(n, m, len(P.ang_a), P.dir_idx.shape[0])
+        r, J = np.zeros(n + m), np.zeros((n + m, n + m))
+        asm(P, W, q, v, np.zeros(n), np.zeros(m), 1.0, 1.0, model.theta_ref,
+            float(model.yaw_ref), np.ones(len(model.theta_ref), bool), 0.5, r, J, True, True)
+        rc, Jc = np.zeros(n + m), np.zeros((n + m, n + m))
+        con(P, W, q, v, 1.0, 1.0, rc, Jc, True)
+        out.append((r, J, rc, Jc))
+    for x0, x1 in zip(*out):
+        assert np.max(np.abs(x0)) > 0.0
+        np.testing.assert_allclose(x1, x0, rtol=0, atol=1e-13 * np.max(np.abs(x0)))
