@@ -1,4 +1,4 @@
-"""Clearance joints in the chain (issue 4): adapter, momentum, the ideal limit, 24 s runs.
+"""Clearance joints in the chain: adapter, momentum, the ideal limit, 24 s runs.
 
 References are from outside the code under test: finite differences of the adapter's own
 force (its Jacobians), conservation laws (zero momentum of a free-floating system at rest),
@@ -121,7 +121,7 @@ def test_24s_run_latches_both_joints(name):
     # of impacts the residual wanders (measured 3e-7 to 8e-5 kg m^2/s, not falling with the
     # tolerances, a random walk of Newton residuals at contact stiffness ~1e8 N/m). Bound it
     # by what it could do to the attitude: spread over the hub's inertia for the whole run it
-    # must move the yaw by less than 1e-5 rad, a tenth of issue 4's yaw accuracy.
+    # must move the yaw by less than 1e-5 rad, a tenth of the 1e-4 rad yaw accuracy.
     ch = sim.model.chain
     L = abs(ch.angular_momentum(sim.solver.q, sim.solver.v))
     assert L * 24.0 / sim.cfg['hub.inertia'] < 1e-5, L
