@@ -32,7 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from spacecraft_sim.model.contact import ClearanceParams, ContactState, contact_force, contact_jacobian
+from spacecraft_sim.model.contact import (ClearanceParams, ContactState, contact_force,
+                                          contact_jacobian)
 from spacecraft_sim.model.laws import angle_gradient, angle_hessian, penetration
 
 ONSET_RULE = 'interpolate'
@@ -95,9 +96,7 @@ class ClearanceJoint:
         """Joint k (1-based) of ``chain`` from the ``joint_k.*`` keys (schema.py)."""
         c = cfg.joint(k, 'clearance')
         R_j = cfg.joint(k, 'journal_radius')
-        v0, v1 = cfg.joint(k, 'v0'), cfg.joint(k, 'v1')
-        if not 0.0 <= v0 < v1:
-            raise ValueError(f'joint_{k}: need 0 <= v0 < v1')
+        v0, v1 = cfg.joint(k, 'v0'), cfg.joint(k, 'v1')      # 0 <= v0 < v1: config loader
         params = ClearanceParams.from_materials(
             cfg.joint(k, 'journal_material'), cfg.joint(k, 'bearing_material'), R_j=R_j,
             clearance=c, K=cfg.joint(k, 'contact_stiffness'),
@@ -158,7 +157,8 @@ class ClearanceJoint:
         Zv[8] = gb @ self.b.D
         Zv[9] = gj @ self.j.D
         WJ = W @ J
-        dq = WJ @ Zq + res.M_j * (self.j.D.T @ Hj @ self.j.D) + res.M_b * (self.b.D.T @ Hb @ self.b.D)
+        dq = (WJ @ Zq + res.M_j * (self.j.D.T @ Hj @ self.j.D)
+              + res.M_b * (self.b.D.T @ Hb @ self.b.D))
         Kq[np.ix_(ix, ix)] += dq
         Cv[np.ix_(ix, ix)] += WJ @ Zv
 

@@ -24,6 +24,7 @@ from typing import NamedTuple, Union
 
 import numpy as np
 
+from spacecraft_sim.errors import ConfigError
 from spacecraft_sim.model import laws
 
 #: Young's modulus [Pa] and Poisson's ratio of the joint materials (model-spec, Joints).
@@ -43,6 +44,12 @@ COLS = {'r_b': slice(0, 2), 'r_j': slice(2, 4), 'v_b': slice(4, 6), 'v_j': slice
 ROWS = {'F': slice(0, 2), 'M_j': slice(2, 3), 'M_b': slice(3, 4)}
 
 
+def _check_radii(R_j: float, R_b: float) -> None:
+    if not R_b > R_j > 0.0:
+        raise ConfigError(f'journal radius R_j = {R_j!r} m, bearing radius R_b = {R_b!r} m: '
+                          'allowed R_b > R_j > 0')
+
+
 def compliance(E: float, nu: float) -> float:
     """Material parameter s_k = (1 - nu^2) / (pi E) of Eq. 41 [1/Pa]."""
     return (1.0 - nu * nu) / (math.pi * E)
@@ -51,8 +58,7 @@ def compliance(E: float, nu: float) -> float:
 def stiffness_eq41(R_j: float, R_b: float, E_j: float, nu_j: float, E_b: float,
                    nu_b: float) -> float:
     """Contact stiffness K [N/m^1.5] of Eq. 41 for a journal in a bearing (R_b > R_j)."""
-    if not R_b > R_j > 0.0:
-        raise ValueError('need R_b > R_j > 0')
+    _check_radii(R_j, R_b)
     s = compliance(E_j, nu_j) + compliance(E_b, nu_b)
     return 4.0 / (3.0 * math.pi * s) * math.sqrt(R_j * R_b / (R_b - R_j))
 
@@ -78,10 +84,10 @@ class ClearanceParams:
     delta_dot_minus_floor: float = 1e-4
 
     def __post_init__(self):
-        if not self.R_b > self.R_j > 0.0:
-            raise ValueError('need R_b > R_j > 0')
+        _check_radii(self.R_j, self.R_b)
         if not 0.0 <= self.v_0 < self.v_1:
-            raise ValueError('need 0 <= v_0 < v_1')
+            raise ConfigError(f'friction ramp v_0 = {self.v_0!r}, v_1 = {self.v_1!r} m/s: '
+                              'allowed 0 <= v_0 < v_1')
         if self.K <= 0.0:
             object.__setattr__(self, 'K', material_stiffness('steel', 'brass', self.R_j, self.R_b))
 
@@ -121,7 +127,7 @@ class ContactState:
 
     def __init__(self, floor: float = 1e-4, rule: str = 'paper'):
         if rule not in ('paper', 'interpolate'):
-            raise ValueError("rule must be 'paper' or 'interpolate'")
+            raise ConfigError(f"onset rule {rule!r}: allowed 'paper' or 'interpolate'")
         self.floor = float(floor)
         self.rule = rule
         self.st = np.array([0.0, math.nan, -math.inf, 0.0])

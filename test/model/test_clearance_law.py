@@ -334,3 +334,13 @@ def test_normal_force_never_pulls():
     assert not res.in_contact and np.all(res.F == 0)
     res = contact_force(Z2, Z2, 0.0, Z2, Z2, 0.0, p, ddm)  # centred journal (t = 0)
     assert not res.in_contact and res.delta == pytest.approx(-p.c)
+
+
+def test_bad_parameters_raise_config_errors_naming_them():
+    from spacecraft_sim.errors import ConfigError
+    with pytest.raises(ConfigError, match='R_b'):
+        ClearanceParams(R_j=0.0100, R_b=0.0099)
+    with pytest.raises(ConfigError, match='v_0'):
+        ClearanceParams(v_0=1e-3, v_1=1e-4)
+    with pytest.raises(ConfigError, match='onset rule'):
+        ContactState(rule='linear')

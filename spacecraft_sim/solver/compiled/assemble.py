@@ -55,15 +55,22 @@ _DCMP = np.array([0, 1, 0, 1])
 
 
 @jit
-def _direction(P, q, m):
-    di = P.dir_idx[m]
-    dx = q[di[0]]
-    dy = q[di[1]]
-    if di[2] >= 0:
-        dx -= q[di[2]]
-    if di[3] >= 0:
-        dy -= q[di[3]]
+def direction_at(q, di, o):
+    """Direction d = q[+] - q[-] of the 4 coordinate indices di[o:o+4] = (+x, +y, -x, -y)
+    (-1: absent)."""
+    dx = q[di[o]]
+    dy = q[di[o + 1]]
+    if di[o + 2] >= 0:
+        dx -= q[di[o + 2]]
+    if di[o + 3] >= 0:
+        dy -= q[di[o + 3]]
     return dx, dy
+
+
+@jit
+def _direction(P, q, m):
+    """Direction m of the model (P.dir_idx)."""
+    return direction_at(q, P.dir_idx[m], 0)
 
 
 @jit

@@ -27,26 +27,15 @@ import numpy as np
 from spacecraft_sim.jit import jit
 from spacecraft_sim.model.laws import (angle_gradient, angle_hessian, contact_law, onset_accept,
                                        penetration)
-from spacecraft_sim.solver.compiled.assemble import _DCMP, _DSGN, _add, add_hessian_at
-
-
-@jit
-def _dir(q, di, o):
-    """Direction d = q[+] - q[-] of the 4 indices di[o:o+4] (-1: absent)."""
-    dx = q[di[o]]
-    dy = q[di[o + 1]]
-    if di[o + 2] >= 0:
-        dx -= q[di[o + 2]]
-    if di[o + 3] >= 0:
-        dy -= q[di[o + 3]]
-    return dx, dy
+from spacecraft_sim.solver.compiled.assemble import (_DCMP, _DSGN, _add, add_hessian_at,
+                                                     direction_at)
 
 
 @jit
 def _port_rate(q, v, di, o):
     """(d, g = d alpha/d d, omega = g . d_dot) of the port direction di[o:o+4]."""
-    dx, dy = _dir(q, di, o)
-    ddx, ddy = _dir(v, di, o)
+    dx, dy = direction_at(q, di, o)
+    ddx, ddy = direction_at(v, di, o)
     gx, gy = angle_gradient(dx, dy)
     return dx, dy, ddx, ddy, gx, gy, gx * ddx + gy * ddy
 
