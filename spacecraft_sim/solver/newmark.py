@@ -23,7 +23,6 @@ import time
 import numpy as np
 
 from spacecraft_sim import jit
-from spacecraft_sim.errors import ConfigError
 from spacecraft_sim.solver.base import Integrator, Options
 from spacecraft_sim.solver.compiled import loop
 from spacecraft_sim.solver.compiled.arrays import (band_ordering, build_arrays,
@@ -45,20 +44,11 @@ def _kernels(backend: str) -> tuple[dict, bool]:
     return {name: getattr(loop, name) for name in _ENTRY_POINTS}, False
 
 
-def _check_supported(cfg) -> None:
-    damping = cfg.get('panels.damping', 0.0)
-    if cfg['panels.model'] == 'flexible' and damping != 0.0 and \
-            not any('damp' in f for f in loop.FastArrays._fields):
-        raise ConfigError(f'panels.damping = {damping:g}: structural damping is not in the '
-                          'step loop yet; allowed: 0')
-
-
 class Newmark(Integrator):
     """Newmark-beta on a SpacecraftModel through the compiled step loop."""
 
     def __init__(self, model, options: Options):
         super().__init__(model, options)
-        _check_supported(model.cfg)
         o = options
         self._k, interpreted = _kernels(o.backend)
         # numba's error model 'numpy': inf/nan arithmetic is silent, as compiled

@@ -144,6 +144,11 @@ def test_outputs_work_on_the_compiled_path(scenario, t_end):
         assert np.max(np.linalg.norm(r.contact_force, axis=1)) > 1.0   # forces exercised
 
 
+def test_damped_flexible_panels_match_the_reference():
+    """Structural damping of the panels runs in the compiled path, like the reference."""
+    assert_same(pair('flexible_ideal', {'panels.damping': 1e-3}, 0.1))
+
+
 @pytest.mark.parametrize('scenario', ['rigid_clearance', 'flexible_clearance'])
 def test_clearance_contact_forces_and_jacobians_match_the_model(scenario):
     """compiled.contact.add_contacts against ClearanceJoint.add_forces (whose Jacobian

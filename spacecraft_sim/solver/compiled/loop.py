@@ -60,6 +60,7 @@ import math
 import numpy as np
 
 from spacecraft_sim.jit import jit
+from spacecraft_sim.model.laws import latch_engages
 from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, assemble,  # noqa: F401
                                                      hub_yaw, joint_angles, make_work)
 from spacecraft_sim.solver.compiled.banded import band_lu, band_solve
@@ -255,7 +256,7 @@ def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times, detail):
             detail[0], detail[1] = float(worst), deepest
             return PENETRATION
     for k in range(len(theta_ref)):
-        if not engaged[k] and theta_new[k] >= P.lat_angle[k]:
+        if latch_engages(engaged[k], theta_new[k], P.lat_angle[k]):
             engaged[k] = True
             th0, th1 = theta_ref[k], theta_new[k]
             frac = (P.lat_angle[k] - th0) / (th1 - th0) if th1 != th0 else 1.0
