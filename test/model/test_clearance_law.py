@@ -340,7 +340,8 @@ def test_bad_parameters_raise_config_errors_naming_them():
     from spacecraft_sim.errors import ConfigError
     with pytest.raises(ConfigError, match='R_b'):
         ClearanceParams(R_j=0.0100, R_b=0.0099)
-    with pytest.raises(ConfigError, match='v_0'):
-        ClearanceParams(v_0=1e-3, v_1=1e-4)
+    from spacecraft_sim.config import load_config      # v0 < v1 is a rule of the config
+    with pytest.raises(ConfigError, match='joint_1.v0'):
+        load_config('config/rigid_clearance.yaml', {'joint_1.v0': 1e-3, 'joint_1.v1': 1e-4})
     with pytest.raises(ConfigError, match='onset rule'):
         ContactState(rule='linear')

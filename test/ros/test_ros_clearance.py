@@ -36,7 +36,12 @@ def test_clearance_contact_topics(tmp_path):
         def sim_time():
             c = probe.received['/clock']
             return c[-1][1].clock.sec + 1e-9 * c[-1][1].clock.nanosec if c else 0.0
-        probe.wait_for(lambda: sim_time() > 2.0, STARTUP, [sim], '2 s of simulated time')
+        def contact_diagnostics():
+            return [diag_values(m)[2].get('joint_1_contact', '')
+                    for _, m in probe.received['/diagnostics']]
+        # /diagnostics is published at 1 Hz of wall time: wait for one that reports the joints
+        probe.wait_for(lambda: sim_time() > 2.0 and any(contact_diagnostics()), STARTUP, [sim],
+                       '2 s of simulated time and a diagnostics status with the joints')
         R_j, c_f = 0.01, 0.01                            # config/rigid_clearance.yaml
         for k in (1, 2):
             msgs = [m for _, m in probe.received[f'/spacecraft/joint_{k}/contact']]
@@ -47,8 +52,7 @@ def test_clearance_contact_topics(tmp_path):
             for m, f in zip(msgs, force):
                 assert abs(m.wrench.torque.z) <= R_j * c_f * f * (1 + 1e-9) + 1e-12
                 assert m.header.frame_id
-        states = {diag_values(m)[2].get('joint_1_contact', '')
-                  for _, m in probe.received['/diagnostics']}
+        states = set(contact_diagnostics())
         assert any(s.startswith('contact, penetration') or s == 'free flight' for s in states), \
             states
     finally:
