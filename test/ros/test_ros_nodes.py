@@ -240,7 +240,11 @@ def test_recorder_bag_matches_probe(paced):
         probe_n = sum(1 for s in probe_stamps if lo <= s <= hi)
         report[topic] = (bag_n, probe_n, len(stamps[topic]))
         assert abs(bag_n - probe_n) <= 1, (topic, bag_n, probe_n)
-        assert bag_n > 0.9 * len(stamps[topic])   # the window is most of the recording
+        # the common window holds all of the measurement window (both had matched by then;
+        # how much earlier each matched depends on discovery and the machine's load)
+        t0, t1 = paced['window']
+        during = [stamp_ns(topic, m) for w, m in paced['received'][topic] if t0 <= w <= t1]
+        assert during and lo <= min(during) and max(during) <= hi, (topic, lo, hi)
     assert counts['/spacecraft/torque_command'] == paced['sent']
     print('bag vs probe counts:', report, 'commands', counts['/spacecraft/torque_command'],
           paced['sent'])
