@@ -19,7 +19,6 @@ Run: ``python -m spacecraft_sim_controller.pd_controller --ros-args -p control.r
 """
 from __future__ import annotations
 
-import math
 import sys
 
 import rclpy
@@ -32,6 +31,7 @@ from nav_msgs.msg import Odometry
 from spacecraft_sim.errors import ConfigError
 from spacecraft_sim.ros.params import declare_schema
 from spacecraft_sim.jit import interpreted
+from spacecraft_sim.model.angles import quaternion_yaw
 from spacecraft_sim.model.laws import pd_torque
 
 _pd_torque = interpreted(pd_torque)      # the model's PD law, uncompiled (no compile delay)
@@ -39,9 +39,7 @@ _pd_torque = interpreted(pd_torque)      # the model's PD law, uncompiled (no co
 NODE = 'pd_controller'
 
 
-def yaw_of(qz: float, qw: float) -> float:
-    """Yaw of a quaternion about Z: 2 atan2(z, w)."""
-    return 2.0 * math.atan2(qz, qw)
+yaw_of = quaternion_yaw      # yaw of the odometry orientation (z, w)
 
 
 def pd_law(yaw: float, yaw_rate: float, kp: float = 1000.0, kd: float = 200.0,

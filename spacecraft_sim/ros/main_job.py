@@ -24,6 +24,7 @@ from datetime import datetime
 from pathlib import Path
 
 from spacecraft_sim.config import scenario_path
+from spacecraft_sim.model.angles import quaternion_yaw
 
 # the directory holding this copy of spacecraft_sim (and, beside it, spacecraft_sim_controller)
 PACKAGE_PARENT = Path(__file__).resolve().parents[2]
@@ -95,7 +96,7 @@ def run(args) -> int:
 
     def on_odom(msg):
         o = msg.pose.pose.orientation
-        state['yaw'] = 2.0 * math.atan2(o.z, o.w)
+        state['yaw'] = quaternion_yaw(o.z, o.w)
 
     def on_diag(msg):
         for s in msg.status:

@@ -1,8 +1,6 @@
 """Build the simulator's ROS 2 messages from :class:`simulation.Outputs` (standard types only)."""
 from __future__ import annotations
 
-import math
-
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, WrenchStamped
@@ -11,6 +9,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
+
+from spacecraft_sim.model.angles import yaw_quaternion
 
 WORLD = 'world'
 HUB = 'hub'
@@ -41,7 +41,7 @@ def odometry(o, st: Time) -> Odometry:
     msg.child_frame_id = HUB
     p = msg.pose.pose
     p.position.x, p.position.y = o.x, o.y
-    p.orientation.z, p.orientation.w = math.sin(0.5 * o.yaw), math.cos(0.5 * o.yaw)
+    p.orientation.z, p.orientation.w = yaw_quaternion(o.yaw)
     msg.twist.twist.linear.x, msg.twist.twist.linear.y = o.vx, o.vy
     msg.twist.twist.angular.z = o.yaw_rate
     return msg

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from spacecraft_sim.studies.catalog import CHANNELS
+from spacecraft_sim.model.angles import quaternion_yaw
 
 ODOM, JOINTS, HUB = '/spacecraft/odom', '/spacecraft/joint_states', '/spacecraft/hub_wrench'
 
@@ -51,7 +52,7 @@ def read_bag(path, ccl_stiffness: float | None = None) -> dict:
             if conn.topic == ODOM:
                 o = m.pose.pose.orientation
                 odom[key] = (m.pose.pose.position.x, m.pose.pose.position.y,
-                             2.0 * math.atan2(o.z, o.w), m.twist.twist.angular.z)
+                             quaternion_yaw(o.z, o.w), m.twist.twist.angular.z)
             elif conn.topic == JOINTS:
                 p = list(m.position) + [math.nan, math.nan]
                 joints[key] = (p[0], p[1])
