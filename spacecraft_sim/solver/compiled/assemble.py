@@ -236,11 +236,7 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
             if want_jac:
                 Ke[:, :] = 0.0
             for g in range(ng):
-                rx = 0.0
-                ry = 0.0
-                for aa in range(4):
-                    rx += P.gdS[g, aa] * q[o + 2 * aa]
-                    ry += P.gdS[g, aa] * q[o + 2 * aa + 1]
+                rx, ry = _slope(P, q, o, g)
                 eps = 0.5 * (rx * rx + ry * ry - 1.0)
                 cw = P.EA * P.gw[g]
                 for aa in range(4):
@@ -340,6 +336,18 @@ def add_hessian_at(P, J, di, o, dx, dy, w):
 
 
 @jit
+def _slope(P, x, o, g):
+    """r' = S'(xi_g) e of the ANCF element whose 8 coordinates start at x[o], at
+    Gauss point g (Eqs. 16-17, 22); with x = v, its rate v'."""
+    rx = 0.0
+    ry = 0.0
+    for aa in range(4):
+        rx += P.gdS[g, aa] * x[o + 2 * aa]
+        ry += P.gdS[g, aa] * x[o + 2 * aa + 1]
+    return rx, ry
+
+
+@jit
 def add_ancf_damping(P, Ke, q, v, bh2, gh, Q, J, want_jac):
     """Kelvin-Voigt damping of the ANCF panels (``AncfBeam.damping_force``):
 
@@ -356,15 +364,8 @@ def add_ancf_damping(P, Ke, q, v, bh2, gh, Q, J, want_jac):
             if want_jac:
                 Ke[:, :] = 0.0
             for g in range(ng):
-                rx = 0.0
-                ry = 0.0
-                vx = 0.0
-                vy = 0.0
-                for aa in range(4):
-                    rx += P.gdS[g, aa] * q[o + 2 * aa]
-                    ry += P.gdS[g, aa] * q[o + 2 * aa + 1]
-                    vx += P.gdS[g, aa] * v[o + 2 * aa]
-                    vy += P.gdS[g, aa] * v[o + 2 * aa + 1]
+                rx, ry = _slope(P, q, o, g)
+                vx, vy = _slope(P, v, o, g)
                 rate = rx * vx + ry * vy
                 cw = P.damp * P.EA * P.gw[g]
                 for aa in range(4):
