@@ -39,3 +39,15 @@ def rigid_history(dt: float, control: str, duration: float, sample: float = 0.01
     out['latch_times'] = sim.latch_times.copy()
     out['stats'] = sim.stats()
     return out
+
+
+#: Lines that test modules report (measured figures, not assertions); printed in pytest's
+#: terminal summary.
+REPORTS: list[str] = []
+
+
+def pytest_terminal_summary(terminalreporter):
+    if REPORTS:
+        terminalreporter.section('reports')
+        for line in REPORTS:
+            terminalreporter.write_line(line)

@@ -90,6 +90,7 @@ from hypothesis import HealthCheck, Phase, given, settings, strategies as st
 from spacecraft_sim.config import validate
 from spacecraft_sim.config.schema import BY_NAME
 from spacecraft_sim.simulation import Simulation
+from conftest import REPORTS
 from numpy_integrator import reference_simulation
 
 DURATION, SAMPLE = 1.0, 0.01
@@ -205,14 +206,18 @@ def test_random_clearance_configurations(values):
     check_run(values, CLEARANCE_DURATION)
 
 
-def test_report_examples():
-    """Summary of the examples run above (runs last in file order)."""
-    if not SEEN:
-        pytest.skip('no examples ran')
-    print(f'{len(SEEN)} examples: max violation {max(s["violation"] for s in SEEN):.2e} m, '
-          f'max |p|/p_scale {max(s["p_rel"] for s in SEEN):.2e}, latched joints in '
-          f'{sum(1 for s in SEEN if s["latched"])} runs, steps {min(s["steps"] for s in SEEN)}'
-          f'..{max(s["steps"] for s in SEEN)}')
+@pytest.fixture(scope='module', autouse=True)
+def report_examples():
+    """After the module: a summary of the examples run, in pytest's terminal summary (a
+    report, not a test)."""
+    yield
+    if SEEN:
+        REPORTS.append(
+            f'property tests: {len(SEEN)} examples: max violation '
+            f'{max(s["violation"] for s in SEEN):.2e} m, max |p|/p_scale '
+            f'{max(s["p_rel"] for s in SEEN):.2e}, latched joints in '
+            f'{sum(1 for s in SEEN if s["latched"])} runs, steps '
+            f'{min(s["steps"] for s in SEEN)}..{max(s["steps"] for s in SEEN)}')
 
 
 LIGHT_PANELS = {
