@@ -165,7 +165,7 @@ def test_cantilever_small_tip_load_matches_beam_theory():
     P = 0.1   # P L^2 / EI = 1.2e-3: linear regime
     x, y = cantilever_tip(6, P)
     delta = P * L**3 / (3 * EI)
-    assert abs(-y - delta) <= 5e-3 * delta   # measured: 1.7e-7 relative
+    assert abs(-y - delta) <= 5e-7 * delta   # measured: 1.7e-7 relative
 
 
 @pytest.mark.parametrize("alpha", [2.0, 5.0])
@@ -343,10 +343,11 @@ def test_berzeri_shabana_pendulum_against_lumped_chain():
     assert dist(a16, c200) < dist(a8, c200) < dist(a4, c200)
     # both start horizontal and at rest: tip at (1.2, 0)
     assert np.allclose(c200[0], [1.2, 0.0]) and np.allclose(a16[0], [1.2, 0.0])
-    # Known gap, reported as xfail (measured 6.1 mm against a 3.7 mm budget, 176 mm peak
+    # Known gap, reported as xfail inside a band of 1.5 x the 6.1 mm measured (budget 3.7 mm, 176 mm peak
     # stretch). A likely cause, not yet verified: Eq. 30's bending term |r''|^2 equals the
     # curvature only for an inextensible centre line, this pendulum stretches ~15 %, and the
     # chain bends by exact turning angles. Once the gap closes the test passes on its own.
+    assert e_err < 1.5 * 6.1e-3, f'elongation gap {e_err * 1e3:.2f} mm grew beyond the known band'
     if e_err > e_budget:
         pytest.xfail(f'axial elongation differs by {e_err * 1e3:.1f} mm > budget '
                      f'{e_budget * 1e3:.1f} mm (likely the simplified bending of Eq. 30 under 15 % stretch)')

@@ -18,23 +18,43 @@ Z2 = np.zeros(2)
 
 
 # ---------------------------------------------------------------- 1. Eq. 41 stiffness
-@pytest.mark.parametrize('journal, bearing, expected', [
-    ('steel', 'brass', 7.43e10),         # model spec (paper Sec. 6 quotes 7.39e10)
-    ('steel', 'brass', 7.39e10),
+# materials as the model spec states them (E [Pa], nu), written here, not imported
+SPEC_MATERIALS = {'steel': (207e9, 0.30), 'brass': (105e9, 0.34), 'aluminium': (72e9, 0.33)}
+
+
+def spec_eq41(journal, bearing, R_j=0.0100, R_b=0.0102):
+    """K = 4 / (3 pi (s_j + s_b)) sqrt(R_j R_b / (R_b - R_j)), s = (1 - nu^2) / (pi E)."""
+    s = [(1.0 - nu * nu) / (math.pi * E) for E, nu in (SPEC_MATERIALS[journal],
+                                                         SPEC_MATERIALS[bearing])]
+    return 4.0 / (3.0 * math.pi * sum(s)) * math.sqrt(R_j * R_b / (R_b - R_j))
+
+
+@pytest.mark.parametrize('journal, bearing, quoted', [
+    ('steel', 'brass', 7.43e10),          # the spec's 3-digit values
     ('steel', 'steel', 1.08e11),
     ('aluminium', 'aluminium', 3.85e10),  # "aluminium" = both journal and bearing
 ])
-def test_eq41_stiffness(journal, bearing, expected):
+def test_eq41_stiffness(journal, bearing, quoted):
     K = material_stiffness(journal, bearing, R_j=0.0100, R_b=0.0102)
-    assert K == pytest.approx(expected, rel=0.01)
+    assert K == pytest.approx(spec_eq41(journal, bearing), rel=1e-12)
+    half_unit = 0.5 * 10.0 ** (math.floor(math.log10(quoted)) - 2)    # of the 3rd digit
+    assert abs(K - quoted) <= half_unit
+
+
+def test_eq41_against_the_paper():
+    """The paper's Sec. 6 quotes 7.39e10 N/m^1.5 for steel in brass (0.5 % below Eq. 41 with
+    the spec's materials, 7.428e10)."""
+    K = material_stiffness('steel', 'brass', R_j=0.0100, R_b=0.0102)
+    assert K == pytest.approx(7.428e10, rel=1e-4)
+    assert K == pytest.approx(7.39e10, rel=0.006)
 
 
 def test_default_params_are_steel_in_brass():
     p = ClearanceParams()
     assert p.c == pytest.approx(2e-4, rel=1e-12)
-    assert p.K == pytest.approx(7.43e10, rel=0.01)
-    assert ClearanceParams.from_materials('aluminium', 'aluminium').K == pytest.approx(3.85e10,
-                                                                                      rel=0.01)
+    assert p.K == pytest.approx(spec_eq41('steel', 'brass'), rel=1e-12)
+    assert ClearanceParams.from_materials('aluminium', 'aluminium').K == pytest.approx(
+        spec_eq41('aluminium', 'aluminium'), rel=1e-12)
 
 
 # ------------------------------------------- local trapezoidal Newmark with Newton
