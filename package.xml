@@ -30,6 +30,7 @@
   <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
 

@@ -6,7 +6,7 @@ from the middleware's. ``.venv/bin/python bench/rclpy_subscription_memory.py``
 import os
 import threading
 import time
-os.environ.setdefault('ROS_DOMAIN_ID', '91')
+os.environ.setdefault('ROS_DOMAIN_ID', '101')
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 import rclpy  # noqa: E402
 from rclpy.node import Node  # noqa: E402

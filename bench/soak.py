@@ -4,7 +4,7 @@
     .venv/bin/python bench/soak.py --duration 120    # a shortened span
     .venv/bin/python bench/soak.py --set dt:=0.0002 --set real_time_factor:=1.0
 
-Starts the three nodes as separate processes on ROS_DOMAIN_ID 97 (localhost discovery),
+Starts the three nodes as separate processes on ROS_DOMAIN_ID 100 (localhost discovery),
 closes the loop (pd_controller at 100 Hz), records the default topics, and every
 ``--interval`` seconds prints one row: wall time, simulated time, the real-time factor
 achieved over the interval (from /diagnostics sim_time stamps), the resident memory (RSS,
@@ -31,7 +31,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-DOMAIN = 97
+DOMAIN = 100
 
 
 def rss_mb(pid: int) -> float:

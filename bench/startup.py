@@ -116,7 +116,7 @@ def measure(probe: Probe, cmd: list, cwd: str, env: dict, ready, publish_odom: b
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--prefix', default=str(ROOT / '.venv'), help='install prefix of `make setup`')
-    ap.add_argument('--domain', type=int, default=100 + os.getpid() % 30, help='ROS_DOMAIN_ID')
+    ap.add_argument('--domain', type=int, default=102 + os.getpid() % 30, help='ROS_DOMAIN_ID')
     ap.add_argument('--limit', type=float, default=15.0, help='s: the start-up target')
     ap.add_argument('--timeout', type=float, default=180.0, help='s: give up on one entry point')
     ap.add_argument('--out', default=str(ROOT / 'docs' / 'performance' / 'startup.md'))

@@ -1,7 +1,8 @@
 """Helpers of the ROS 2 integration tests: node processes and an in-process probe node.
 
-Each test gets its own ROS_DOMAIN_ID in 60..89 (this file's share) with localhost discovery.
-Processes run in their own session (process group) and are killed by group in ``close``.
+Each test gets its own ROS_DOMAIN_ID (``ros_domains.py``) with localhost discovery. Processes
+run in their own session (process group), are killed by group in ``close`` and die with the
+test process.
 """
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ import threading
 import time
 from pathlib import Path
 
+import ros_domains
+
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -20,13 +23,12 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 ROOT = Path(__file__).resolve().parents[2]
-DOMAIN_BASE, DOMAIN_SPAN = 60, 30
 STARTUP = 90.0               # s: node start incl. a numba compile when its cache is stale
 
 
-def domain_id(slot: int) -> int:
-    """Distinct per slot within a run; shifted by the pid against concurrent runs."""
-    return DOMAIN_BASE + (os.getpid() + 7 * slot) % DOMAIN_SPAN
+def domain_id(slot: int, block: str = 'test_ros_nodes') -> int:
+    """The ROS_DOMAIN_ID of slot ``slot`` of a test file's block (ros_domains.BLOCKS)."""
+    return ros_domains.domain_id(block, slot)
 
 
 def ros_env(domain: int) -> dict:
@@ -45,7 +47,7 @@ class Proc:
             self.proc = subprocess.Popen(
                 [sys.executable, '-m', module, '--ros-args', *ros_args], cwd=ROOT,
                 env=ros_env(domain), stdout=f, stderr=subprocess.STDOUT,
-                start_new_session=True)
+                start_new_session=True, preexec_fn=ros_domains.die_with_parent)
 
     def output(self) -> str:
         return self.log.read_text(errors='replace')

@@ -19,7 +19,7 @@ What the schema expresses, and so what is tested:
   messages are the offline ones too (CONTROLLER_CASES).
 
 Node processes cost ~1.5 s of wall time each (0.4 s CPU), so the cases run 6 at a time in
-threads, each node in its own ROS_DOMAIN_ID (90..99) with localhost discovery.
+threads, each node in its own ROS_DOMAIN_ID (ros_domains.py) with localhost discovery.
 """
 from __future__ import annotations
 
@@ -32,6 +32,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+import ros_domains
 import yaml
 
 from spacecraft_sim.config.schema import param_of
@@ -274,12 +275,13 @@ def run_node(case, slot: int) -> dict:
     args = []
     for k, v in values.items():
         args += ['-p', f'{k}:={ros_text(v)}']
-    env = dict(os.environ, ROS_DOMAIN_ID=str(90 + slot % 10),
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domains.domain_id('test_bad_input.simulator', slot)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     t0 = time.monotonic()
     p = subprocess.Popen([sys.executable, '-m', 'spacecraft_sim.ros.simulator_node', '--ros-args',
                           *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True, start_new_session=True)
+                         stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                         preexec_fn=ros_domains.die_with_parent)
     try:
         out, _ = p.communicate(timeout=30)
     except subprocess.TimeoutExpired:      # the node accepted the value and runs: a failure
@@ -418,11 +420,12 @@ def run_controller(values: dict, slot: int) -> dict:
     args = []
     for k, v in values.items():
         args += ['-p', f'{k}:={ros_text(v)}']
-    env = dict(os.environ, ROS_DOMAIN_ID=str(80 + slot % 10),
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domains.domain_id('test_bad_input.controller', slot)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     p = subprocess.Popen([sys.executable, '-m', 'spacecraft_sim_controller.pd_controller', '--ros-args', *args],
                          cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                         text=True, start_new_session=True)
+                         text=True, start_new_session=True,
+                         preexec_fn=ros_domains.die_with_parent)
     try:
         out, _ = p.communicate(timeout=30)
     except subprocess.TimeoutExpired:      # the node accepted the value and runs: a failure

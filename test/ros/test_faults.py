@@ -12,7 +12,7 @@ SIGKILL + recover): here the failure comes mid-run with a recorder attached and 
 checked against the failure time; the rejected commands are +-inf, NaN, beyond a small
 max_command_torque, and checked never to be applied nor to revive a timed-out command.
 
-ROS sessions use ROS_DOMAIN_ID 98 and 99 with localhost discovery.
+ROS sessions use this file's ROS_DOMAIN_IDs (ros_domains.py) with localhost discovery.
 """
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import ros_domains
 import ros_helpers
 from spacecraft_sim.config import load_config
 from spacecraft_sim.config.schema import BY_NAME
@@ -154,7 +155,7 @@ def test_controller_death_and_bad_commands(tmp_path):
     NaN / +-inf / beyond-limit commands: rejected, counted, never applied, and they do not
     revive the timed-out command -> a new pd_controller: closed loop again."""
     from geometry_msgs.msg import WrenchStamped
-    dom = 98
+    dom = ros_domains.domain_id('test_faults', 0)
     sim = Proc('spacecraft_sim.ros.simulator_node', [
         '--params-file', str(ROOT / 'config/rigid_ideal.yaml'), '-p', 'dt:=0.002',
         '-p', 'real_time_factor:=0.5', '-p', f'command_timeout:={TIMEOUT}',
@@ -229,7 +230,7 @@ def test_node_solver_failure_with_recorder(tmp_path):
     published sample up to the failure and nothing after it."""
     from rosbags.highlevel import AnyReader
     from std_srvs.srv import SetBool
-    dom = 99
+    dom = ros_domains.domain_id('test_faults', 1)
     bag = tmp_path / 'bag'
     args = ['--params-file', str(ROOT / 'config/rigid_ideal.yaml'), '-p', 'pause:=true',
             '-p', 'real_time_factor:=0.25', '-p', 'publish_rate:=100.0']

@@ -1,6 +1,6 @@
 """Integration: the recorder as a separate process over DDS, stopped by SIGINT/SIGTERM/SIGKILL.
 
-Each test uses its own ROS_DOMAIN_ID in 40..59 and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST;
+Each test uses its own ROS_DOMAIN_ID (ros_domains.py) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST;
 the publisher lives in the test process and waits for the recorder's subscription before it
 publishes (volatile messages sent before matching would be lost).
 """
@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+import ros_domains
 import yaml
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -29,22 +30,15 @@ from spacecraft_sim.bag import recover
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[2]
-DOMAIN_BASE, DOMAIN_SPAN = 40, 20          # this file's share of ROS_DOMAIN_IDs: 40..59
 RATE = 100.0                               # Hz
 FLUSH_PERIOD = 0.2                         # s
-
-
-def _domain_id(slot: int) -> int:
-    # distinct for the tests of one run; shifted by the pid so a concurrent run of this file
-    # is unlikely to land on the same ids
-    return DOMAIN_BASE + (os.getpid() + 7 * slot) % DOMAIN_SPAN
 
 
 class Session:
     """Recorder process + publisher node in this process, on one private domain."""
 
     def __init__(self, tmp_path: Path, slot: int, topics, monkeypatch) -> None:
-        self.domain = _domain_id(slot)
+        self.domain = ros_domains.domain_id('test_recorder_node', slot)
         self.bag = tmp_path / 'bag'
         self.log = tmp_path / 'recorder.log'
         env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain),
@@ -56,7 +50,7 @@ class Session:
                  '-p', f'output:={self.bag}', '-p', f'topics:=[{", ".join(topics)}]',
                  '-p', f'flush_period:={FLUSH_PERIOD}'],
                 cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
-                start_new_session=True)
+                start_new_session=True, preexec_fn=ros_domains.die_with_parent)
         monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain)

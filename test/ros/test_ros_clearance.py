@@ -22,7 +22,7 @@ def test_clearance_contact_topics(tmp_path):
     samples in contact over 3 s is 0.42 / 0.30 N at joints 1 / 2). The impacts last ~0.5 ms and
     rarely fall on a 10 ms sample (offline, 1 sample of joint 1 in 5 s exceeds 1 N, and
     which one depends on the chaotic impact sequence), so the force asserted is that load."""
-    dom = domain_id(13)
+    dom = domain_id(0, 'test_ros_clearance')
     sim = Proc('spacecraft_sim.ros.simulator_node', simulator_args(
         'real_time_factor:=1.0', params_file='config/rigid_clearance.yaml'), dom,
         tmp_path / 'simulator.log')

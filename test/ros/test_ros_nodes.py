@@ -351,7 +351,7 @@ def test_closed_loop_peak_yaw(tmp_path):
         ref_none = pool.submit(offline_run, DT, 'none', t_end)
         ref_pd = pool.submit(offline_run, DT, 'pd', t_end)
         (odom,) = _run_lockstep(tmp_path, (8,), t_end, 150.0)
-        none, pd = ref_none.result(), ref_pd.result()
+        none, pd = ref_none.result(timeout=300), ref_pd.result(timeout=300)
     wall = time.monotonic() - start
     yaw = {k: 2 * math.atan2(r[2], r[3]) for k, r in odom.items()}
     peak = max(abs(v) for v in yaw.values())
