@@ -255,12 +255,14 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
                             Ke[2 * aa, 2 * bb + 1] += base * cxy
                             Ke[2 * aa + 1, 2 * bb] += base * cxy
                             Ke[2 * aa + 1, 2 * bb + 1] += base * cyy
+                if P.damp != 0.0:
+                    _axial_damping_at(P, Ke, v, o, g, rx, ry, bh2, gh, Q, want_jac)
             if want_jac:
                 for i in range(8):
                     for j in range(8):
                         _add(J, P, o + i, o + j, Ke[i, j])
     if P.damp != 0.0:
-        add_ancf_damping(P, Ke, q, v, bh2, gh, Q, J, want_jac)
+        _bending_damping(P, v, gh, Q, J, want_jac)
     for i in range(n):
         s = 0.0
         for p in range(P.Kb_ptr[i], P.Kb_ptr[i + 1]):
@@ -348,43 +350,33 @@ def _slope(P, x, o, g):
 
 
 @jit
-def add_ancf_damping(P, Ke, q, v, bh2, gh, Q, J, want_jac):
-    """Kelvin-Voigt damping of the ANCF panels (``AncfBeam.damping_force``):
+def _axial_damping_at(P, Ke, v, o, g, rx, ry, bh2, gh, Q, want_jac):
+    """Kelvin-Voigt damping of an ANCF element (``AncfBeam.damping_force``) at Gauss point g,
+    axial part: f_d = c EA int S'^T r' (r' . v') dx, Q -= f_d, and, if want_jac,
+    bh2 d f_d / dq + gh d f_d / dv into the element's Ke, with
+    d f_d / dq = c EA int S'^T (r'.v' I + r' v'^T) S' dx, d f_d / dv = c EA int S'^T r' r'^T S'
+    dx (c = P.damp; r' = (rx, ry) at g)."""
+    vx, vy = _slope(P, v, o, g)
+    rate = rx * vx + ry * vy
+    cw = P.damp * P.EA * P.gw[g]
+    for aa in range(4):
+        f = cw * rate * P.gdS[g, aa]
+        Q[o + 2 * aa] -= f * rx
+        Q[o + 2 * aa + 1] -= f * ry
+    if want_jac:
+        for aa in range(4):
+            for bb in range(4):
+                base = cw * P.gdS[g, aa] * P.gdS[g, bb]
+                Ke[2 * aa, 2 * bb] += base * (bh2 * (rate + rx * vx) + gh * rx * rx)
+                Ke[2 * aa, 2 * bb + 1] += base * (bh2 * rx * vy + gh * rx * ry)
+                Ke[2 * aa + 1, 2 * bb] += base * (bh2 * ry * vx + gh * ry * rx)
+                Ke[2 * aa + 1, 2 * bb + 1] += base * (bh2 * (rate + ry * vy) + gh * ry * ry)
 
-        f_d = c (EA int S'^T r' (r' . v') dx + K_b v),   Q -= f_d,
 
-    and, if want_jac, bh2 d f_d / dq + gh d f_d / dv into J with
-    d f_d / dq = c EA int S'^T (r'.v' I + r' v'^T) S' dx,
-    d f_d / dv = c (EA int S'^T r' r'^T S' dx + K_b)  (c = P.damp; Ke is 8 x 8 scratch)."""
-    ng = len(P.gw)
-    for bi in range(len(P.beam_start)):
-        s0 = P.beam_start[bi]
-        for e in range(P.n_el):
-            o = s0 + 4 * e
-            if want_jac:
-                Ke[:, :] = 0.0
-            for g in range(ng):
-                rx, ry = _slope(P, q, o, g)
-                vx, vy = _slope(P, v, o, g)
-                rate = rx * vx + ry * vy
-                cw = P.damp * P.EA * P.gw[g]
-                for aa in range(4):
-                    f = cw * rate * P.gdS[g, aa]
-                    Q[o + 2 * aa] -= f * rx
-                    Q[o + 2 * aa + 1] -= f * ry
-                if want_jac:
-                    for aa in range(4):
-                        for bb in range(4):
-                            base = cw * P.gdS[g, aa] * P.gdS[g, bb]
-                            Ke[2 * aa, 2 * bb] += base * (bh2 * (rate + rx * vx) + gh * rx * rx)
-                            Ke[2 * aa, 2 * bb + 1] += base * (bh2 * rx * vy + gh * rx * ry)
-                            Ke[2 * aa + 1, 2 * bb] += base * (bh2 * ry * vx + gh * ry * rx)
-                            Ke[2 * aa + 1, 2 * bb + 1] += base * (bh2 * (rate + ry * vy)
-                                                                  + gh * ry * ry)
-            if want_jac:
-                for i in range(8):
-                    for j in range(8):
-                        _add(J, P, o + i, o + j, Ke[i, j])
+@jit
+def _bending_damping(P, v, gh, Q, J, want_jac):
+    """Bending part of the panels' Kelvin-Voigt damping: f_d = c K_b v, Q -= f_d, and
+    gh c K_b into J."""
     for i in range(P.n):
         s = 0.0
         for p in range(P.Kb_ptr[i], P.Kb_ptr[i + 1]):
