@@ -258,9 +258,9 @@ def _events(mode):
 
 
 def simulate(t_end, t_eval, control=False, rtol=1e-10, atol=1e-13, method='DOP853',
-             max_segments=500000):
-    """Integrate from the folded state to ``t_end``; samples at ``t_eval`` (sorted, within
-    [0, t_end]).
+             max_segments=500000, y0=None):
+    """Integrate from ``y0`` (default: the folded state, journals centred, out of contact)
+    to ``t_end``; samples at ``t_eval`` (sorted, within [0, t_end]).
 
     Returns a dict: 't', 'y' (samples x 18), 'theta' (samples x 2), 'x', 'y_hub', 'yaw',
     'latch_times' (nan if not engaged), 'impacts' (onsets per joint), 'nfev',
@@ -270,7 +270,7 @@ def simulate(t_end, t_eval, control=False, rtol=1e-10, atol=1e-13, method='DOP85
     t_samples = t_eval.copy()
     mode = [False, False, None, None, bool(control)]
     latch_times = [math.nan, math.nan]
-    y0 = initial_state()
+    y0 = initial_state() if y0 is None else np.array(y0, float)
     t0 = 0.0
     samples = []
     onsets = []
