@@ -210,6 +210,27 @@ def main() -> None:
               'initial angle perturbed, 0-1.5 s):', '']
     for eps, g, tg in conditioning():
         lines.append(f'- perturbation {eps:g} rad: max |dtheta| {g:.2e} rad at {tg:.2f} s.')
+    ship, tight = fig[f'ours dt {OURS[0][0]:g}, tol {OURS[0][1]:g}'], fig['ours dt 0.0002, tol 1e-11']
+    spread = max(fig[name]['pre_latch_gap'] for name, _, _ in runs[:len(RTOLS)])
+    lines += ['', '## Reading', '',
+              f'- Pre-latch angles: {ship["pre_latch_gap"]:.2e} rad at the shipped settings '
+              f'against the target 3e-5 and the reference\'s own spread {spread:.2e}; the gap '
+              f'forms in the bouncing phase (t < {BOUNCE_END:g} s) and shrinks with the error '
+              f'tolerance, to {tight["pre_latch_gap"]:.2e} at 1e-11 (dt 2e-4). After the '
+              'bouncing, the gap decays (the "smooth" column).',
+              f'- Over the first {EARLY_END:g} s (~15 impacts) ours at tolerance 1e-11 agrees '
+              f'with the reference to {tight["early_gap"]:.1e} rad, and the first impact\'s '
+              f'rebound error falls from {abs(errs[0][1] / jump[1]):.1e} (1e-7) to '
+              f'{abs(errs[-1][1] / jump[1]):.1e} (1e-11) of the jump: the two formulations '
+              '(contact law, onset rule, friction at the material points, contact point, inertia) '
+              'agree; the shipped tolerance under-resolves the impacts.',
+              '- The pre-latch maximum is ill-conditioned: a 1e-12 rad perturbation of the '
+              'reference\'s initial state moves it by the amount in the section above, so neither '
+              'side resolves it much below 1e-5 rad; the ordering between our refined settings '
+              'is not monotonic for that reason.',
+              '- Joint 1\'s latch time moves by ~2 ms over the reference\'s own tolerances; every '
+              'run of ours lies within about that spread. Joint 2 latches within a microsecond '
+              'over the reference\'s tolerances, and ours converges to it as the tolerance falls.']
     text = '\n'.join(lines) + '\n'
     os.makedirs(os.path.dirname(OUT), exist_ok=True)
     with open(OUT, 'w') as fh:

@@ -30,7 +30,7 @@ EARLY_SPAN = 0.3         # s: the first ~15 impacts
 # Bounds: about three times the gaps observed (docs/validation/clearance_oracle.md and the
 # fast runs here), or the issue's target.
 BOUNCE_BOUND = 4.5e-4          # observed 1.49e-4 rad (t < 1 s, shipped)
-SMOOTH_BOUND_FAST = 2e-5       # observed 5.4e-6 rad (1 s to 1.5 s, shipped)
+SMOOTH_BOUND_FAST = 2e-5       # observed 5.6e-6 rad (1 s to 1.5 s, shipped)
 HUB_BOUND_FAST = 5e-7          # observed 1.4e-7 m
 EARLY_BOUND = 2.5e-7           # observed 7.8e-8 rad (0-0.3 s at tolerance 1e-11)
 TARGET = 3e-5                  # issue: pre-latch angles within 3e-5 rad of the reference
