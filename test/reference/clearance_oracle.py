@@ -285,8 +285,9 @@ def simulate(t_end, t_eval, control=False, rtol=1e-10, atol=1e-13, method='DOP85
         evs = _events(mode)
         te = t_eval[t_eval > t0]
         frozen = tuple(mode)
-        sol = solve_ivp(lambda t, y: rhs(t, y, frozen), (t0, t_end), y0, method=method,
-                        rtol=rtol, atol=atol, t_eval=te, events=evs)
+        with np.errstate(invalid='ignore', over='ignore'):   # NaN trials (see rhs)
+            sol = solve_ivp(lambda t, y: rhs(t, y, frozen), (t0, t_end), y0, method=method,
+                            rtol=rtol, atol=atol, t_eval=te, events=evs)
         nfev += sol.nfev
         if sol.status < 0:
             raise RuntimeError(f'solve_ivp failed at t = {sol.t[-1] if sol.t.size else t0}: '
@@ -307,8 +308,8 @@ def simulate(t_end, t_eval, control=False, rtol=1e-10, atol=1e-13, method='DOP85
             mode[i] = True
             latch_times[i] = t_ev
         elif mode[2 + i] is None:
-            rate = penetration(y_ev, i)[1]
-            mode[2 + i] = max(rate, DDM_FLOOR)
+            rate = penetration(y_ev.tolist(), i)[1]
+            mode[2 + i] = max(float(rate), DDM_FLOOR)
             onsets.append((t_ev, i, mode[2 + i]))
         else:
             mode[2 + i] = None

@@ -44,7 +44,7 @@ MEAN_YAW_BOUND = 1e-4          # observed <= 3.4e-5 rad; our own spread 5.2e-5 r
 SHIPPED_REASON = (
     'the shipped solver.error_tolerance (1e-7 m on the eccentricity, against peak '
     'penetrations of ~5 um) under-resolves each impact (the first impact\'s rebound is '
-    '3.4 % off at 1e-7, 1e-5 at 1e-11); the bouncing of the first second amplifies it '
+    '3.4 % off at 1e-7, 7e-6 at 1e-11); the bouncing of the first second amplifies it '
     'to 1.5e-4 rad; met at tolerance 1e-11 (test below)')
 
 
