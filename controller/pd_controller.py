@@ -31,7 +31,7 @@ from nav_msgs.msg import Odometry
 from spacecraft_sim.errors import ConfigError
 from spacecraft_sim.ros.params import declare_schema
 from spacecraft_sim.jit import interpreted
-from spacecraft_sim.model.angles import quaternion_yaw
+from spacecraft_sim.model.quaternion import quaternion_yaw
 from spacecraft_sim.model.laws import pd_torque
 
 _pd_torque = interpreted(pd_torque)      # the model's PD law, uncompiled (no compile delay)

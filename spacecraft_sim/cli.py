@@ -22,8 +22,6 @@ import sys
 
 from spacecraft_sim.config import ConfigError, load_config, parse_override
 from spacecraft_sim.progress import Progress
-from spacecraft_sim.simulation import CSV_COLUMNS, SolverError, run
-
 from spacecraft_sim.config import scenario_path
 
 
@@ -44,6 +42,8 @@ def cmd_simulate(args) -> int:
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    # the model and the solver (numba) are imported once the configuration is valid
+    from spacecraft_sim.simulation import CSV_COLUMNS, SolverError, run
     duration, sample = cfg['duration'], cfg['output_period']
     progress = Progress('simulate', duration) if not args.quiet else None
     with open(args.csv, 'w', newline='') as fh:

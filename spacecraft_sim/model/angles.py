@@ -12,23 +12,9 @@ angles, unwrapped to stay continuous (``laws.unwrap``).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from spacecraft_sim.model.laws import angle_between, angle_gradient, angle_hessian, unwrap
-
-
-def yaw_quaternion(yaw: float) -> tuple[float, float]:
-    """(z, w) of the unit quaternion of a rotation by yaw about Z (x = y = 0): the hub
-    attitude as published on /spacecraft/odom."""
-    return math.sin(0.5 * yaw), math.cos(0.5 * yaw)
-
-
-def quaternion_yaw(z: float, w: float) -> float:
-    """Yaw of a rotation about Z given by its quaternion's (z, w): 2 atan2(z, w), the
-    inverse of :func:`yaw_quaternion`."""
-    return 2.0 * math.atan2(z, w)
 
 
 def direction_gradient(D: np.ndarray, q: np.ndarray) -> np.ndarray:

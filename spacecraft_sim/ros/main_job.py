@@ -24,7 +24,7 @@ from datetime import datetime
 from pathlib import Path
 
 from spacecraft_sim.config import scenario_path
-from spacecraft_sim.model.angles import quaternion_yaw
+from spacecraft_sim.model.quaternion import quaternion_yaw
 
 # the directory holding this copy of spacecraft_sim (and, beside it, spacecraft_sim_controller)
 PACKAGE_PARENT = Path(__file__).resolve().parents[2]

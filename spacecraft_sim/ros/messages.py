@@ -10,7 +10,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from spacecraft_sim.model.angles import yaw_quaternion
+from spacecraft_sim.model.quaternion import yaw_quaternion
 
 WORLD = 'world'
 HUB = 'hub'

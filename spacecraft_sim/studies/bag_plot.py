@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from spacecraft_sim.studies.catalog import CHANNELS
-from spacecraft_sim.model.angles import quaternion_yaw
+from spacecraft_sim.model.quaternion import quaternion_yaw
 
 ODOM, JOINTS, HUB = '/spacecraft/odom', '/spacecraft/joint_states', '/spacecraft/hub_wrench'
 
