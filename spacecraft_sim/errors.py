@@ -26,3 +26,8 @@ class SolverError(SpacecraftSimError, RuntimeError):
 
 class BagError(SpacecraftSimError):
     """A problem writing, reading or recovering a bag."""
+
+
+class JobError(SpacecraftSimError):
+    """A job of several processes (the main job) could not run: a node exited, did not come
+    up, or reported a solver failure."""

@@ -24,6 +24,7 @@ from datetime import datetime
 from pathlib import Path
 
 from spacecraft_sim.config import scenario_path
+from spacecraft_sim.errors import JobError
 from spacecraft_sim.model.quaternion import quaternion_yaw
 
 # the directory holding this copy of spacecraft_sim (and, beside it, spacecraft_sim_controller)
@@ -116,14 +117,14 @@ def run(args) -> int:
         print(f'starting simulator, pd_controller and recorder (logs in {logs}) ...', flush=True)
         while not pause.wait_for_service(timeout_sec=0.5):
             if any(p.poll() is not None for p in procs.values()) or time.monotonic() > deadline:
-                raise RuntimeError('a node exited or did not come up; see the logs in ' + str(logs))
+                raise JobError('a node exited or did not come up; see the logs in ' + str(logs))
         # release the simulator once the recorder subscribes to its topics
         def recorder_on(topic):
             return any(i.node_name == 'recorder' for i in node.get_subscriptions_info_by_topic(topic))
         while not all(recorder_on(t) for t in TOPICS[:4]):
             rclpy.spin_once(node, timeout_sec=0.1)
             if time.monotonic() > deadline:
-                raise RuntimeError('recorder did not subscribe; see ' + str(logs))
+                raise JobError('recorder did not subscribe; see ' + str(logs))
         fut = pause.call_async(SetBool.Request(data=False))
         rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
         wall0 = time.monotonic()
@@ -132,9 +133,9 @@ def run(args) -> int:
         while state['t'] < args.duration - 1e-9:
             rclpy.spin_once(node, timeout_sec=0.1)
             if state['level'] >= 2:
-                raise RuntimeError('simulator reported ERROR: ' + state.get('message', ''))
+                raise JobError('simulator reported ERROR: ' + state.get('message', ''))
             if any(p.poll() is not None for p in procs.values()):
-                raise RuntimeError('a node exited early; see the logs in ' + str(logs))
+                raise JobError('a node exited early; see the logs in ' + str(logs))
             if int(state['t']) != last:
                 last = int(state['t'])
                 progress(state['t'])
@@ -150,7 +151,7 @@ def run(args) -> int:
               f'achieved real-time factor {args.duration / wall:.3f}')
         print('latch times: ' + ', '.join(f'joint {k + 1}: {v} s' for k, v in enumerate(latch)) +
               f'; final yaw {state["yaw"]:.6f} rad')
-    except RuntimeError as exc:
+    except JobError as exc:
         print(f'\nerror: {exc}', file=sys.stderr)
         status = 1
     except KeyboardInterrupt:

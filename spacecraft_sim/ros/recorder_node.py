@@ -42,6 +42,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.signals import SignalHandlerOptions
 
 from spacecraft_sim.bag import BagError, BagWriter, qos_profile
+from spacecraft_sim.errors import ConfigError
 
 #: topic -> expected message type of the default recording.
 DEFAULT_TOPICS: Dict[str, str] = {
@@ -115,7 +116,7 @@ class Recorder(Node):
         flush_period = self.get_parameter('flush_period').value
         if isinstance(flush_period, bool) or not isinstance(flush_period, (int, float)) \
                 or not flush_period > 0:
-            raise ValueError(f'parameter flush_period must be > 0 s, got {flush_period}')
+            raise ConfigError(f'parameter flush_period = {flush_period!r}: allowed a number > 0 (s)')
         topics = self.get_parameter('topics').get_parameter_value().string_array_value
         self._topics: List[str] = []
         for topic in topics:
@@ -123,7 +124,8 @@ class Recorder(Node):
             if resolved not in self._topics:
                 self._topics.append(resolved)
         if not self._topics:
-            raise ValueError('parameter topics is empty: nothing to record')
+            raise ConfigError('parameter topics = []: allowed a non-empty list of topic names '
+                              '(nothing to record)')
 
         self.bag = BagWriter(output, flush_period=float(flush_period), custom_data={
             'scenario': scenario, 'recorder': self.get_fully_qualified_name(),

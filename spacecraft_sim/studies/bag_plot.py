@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from spacecraft_sim.errors import BagError
 from spacecraft_sim.studies.catalog import CHANNELS
 from spacecraft_sim.model.quaternion import quaternion_yaw
 
@@ -43,7 +44,7 @@ def read_bag(path, ccl_stiffness: float | None = None) -> dict:
     with AnyReader([Path(path)]) as reader:
         topics = {c.topic for c in reader.connections}
         if ODOM not in topics:
-            raise ValueError(f'{path}: no {ODOM} topic (topics: {", ".join(sorted(topics))})')
+            raise BagError(f'{path}: no {ODOM} topic (topics: {", ".join(sorted(topics))})')
         for conn, _ts, raw in reader.messages():
             if conn.topic not in (ODOM, JOINTS, HUB) and not conn.topic.endswith('/contact'):
                 continue
@@ -64,7 +65,7 @@ def read_bag(path, ccl_stiffness: float | None = None) -> dict:
                     contact[k][key] = math.hypot(m.wrench.force.x, m.wrench.force.y)
     stamps = sorted(odom)
     if len(stamps) < 2:
-        raise ValueError(f'{path}: fewer than two odometry messages')
+        raise BagError(f'{path}: fewer than two odometry messages')
     nan2, nan3 = (math.nan,) * 2, (math.nan,) * 3
     o = np.array([odom[s] for s in stamps])
     j = np.array([joints.get(s, nan2) for s in stamps])

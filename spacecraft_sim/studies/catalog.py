@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from spacecraft_sim.config import scenario_path
+from spacecraft_sim.errors import ConfigError
 
 SAMPLE = 0.01          # s, output period of the studies' time histories
 DURATION = 24.0        # s, the paper's simulated span
@@ -106,11 +107,11 @@ def study_runs(names) -> list:
 
 
 def resolve(name: str) -> list:
-    """'all' or a study name (or comma-separated names) -> study names; KeyError if unknown."""
+    """'all' or a study name (or comma-separated names) -> study names; ConfigError if unknown."""
     if name == 'all':
         return list(STUDIES)
     names = [n.strip() for n in name.split(',') if n.strip()]
     for n in names:
         if n not in STUDIES:
-            raise KeyError(f"unknown study {n!r}; known: all, {', '.join(STUDIES)}")
+            raise ConfigError(f"unknown study {n!r}: allowed all, {', '.join(STUDIES)}")
     return names

@@ -9,6 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from spacecraft_sim.errors import ConfigError
 from spacecraft_sim.studies.catalog import DURATION, STUDIES, resolve
 from spacecraft_sim.studies.runner import load_saved, run_studies
 
@@ -32,8 +33,8 @@ def add_arguments(p) -> None:
 def cmd_study(args) -> int:
     try:
         names = resolve(args.name)
-    except KeyError as exc:
-        print(f'error: {exc.args[0]}', file=sys.stderr)
+    except ConfigError as exc:
+        print(f'error: {exc}', file=sys.stderr)
         return 2
     rules = []
     for text in args.budget_for:
