@@ -14,7 +14,7 @@ stiffness matrices, see ``ritz_modes``):
     w(s) = sum_k phi_k(s) eta_k,   int phi_k phi_l ds = L delta_kl,
     elastic energy 0.5 sum_k k_k eta_k^2,   k_k = EI int phi_k''^2 ds.
 
-Clamped-free eigenmodes were not used: having w''(L) = 0 they represent the moment and
+Clamped-free eigenmodes would converge slowly: having w''(L) = 0 they represent the moment and
 force panel 2 puts on panel 1's tip only in the limit, and the tip slope (part of theta2)
 converges like 1/n. Axial deformation is neglected (the first axial mode is near 200 Hz).
 Generalised coordinates ``q = (x, y, psi, theta1, theta2, eta_1 (n), eta_2 (n))``:
@@ -51,6 +51,7 @@ RHO = 200.0
 E_MOD = 280e6
 RHO_A = RHO * WIDTH * THICK                 # 4 kg/m
 EI = E_MOD * WIDTH * THICK ** 3 / 12.0      # 186.67 N m^2
+
 
 def ritz_modes(n, E=E_MOD, n_gauss=32):
     """Cantilever Ritz modes from the polynomial basis (s/L)^j, j = 2 .. n+1 (complete:
