@@ -1,7 +1,7 @@
 """ANCF/Newmark flexible_ideal against the independent floating-frame modal reference.
 
 The reference (``flexible_reference.py``) writes the panels as Euler-Bernoulli beams with
-clamped-free modes in frames riding on their root tangents, Lagrange's equations in
+cantilever Ritz modes in frames riding on their root tangents, Lagrange's equations in
 (x, y, psi, theta1, theta2, modal amplitudes), scipy DOP853 -- no code in common with the
 package. Figures compared (the table and its convergence are in
 ``docs/validation/flexible_reference.md``):
@@ -27,8 +27,9 @@ FULL_MODES = 4          # n = 6 takes > 25 min over 24 s; see the table for what
 RTOL = 1e-9
 CUTOFFS = (5.0, 20.0)
 BOUND_FAST = (1e-5, 4e-5)     # observed 2.8e-6, 1.4e-5 rad
-# Full run against the n = 4 reference (observed gaps in the comments; the table in
-# docs/validation/flexible_reference.md shows n = 4 is converged in these to about them)
+# Full run against the n = 4 reference (observed gaps in the comments). n = 4 is itself
+# ~1 ms (latch times) and ~1e-5-7e-4 rad (angles) from n = 6: the bounds are on the gap to
+# this reference, not on the package's error (docs/validation/flexible_reference.md)
 BOUND_LATCH = 3e-3            # s; observed 0.95 ms (joint 1), 0.79 ms (joint 2)
 BOUND_PRE = (3e-4, 3e-3)      # rad at 5 / 20 Hz; observed 1.06e-4, 9.7e-4
 BOUND_POST = (1.5e-3, 1.5e-4, 6e-6)   # Hz, rad, rad; observed 2.4e-4, 4.8e-5, 1.9e-6
