@@ -93,6 +93,7 @@ def reference_run(duration, t_eval, modes):
                                        atol=RTOL * 1e-2)
 
 
+@pytest.mark.slow      # 18 s: the n = 6 reference
 def test_first_second_of_deployment_agrees():
     ours = package_run(FAST_SPAN)
     ref = reference_run(FAST_SPAN, ours['t'], FAST_MODES)

@@ -54,7 +54,7 @@ def max_gap(theta, ref):
 
 @pytest.mark.parametrize('factor, bound', [
     (1e3, 1.5e-5),    # observed 2.9e-6 (theta1), 5.1e-6 (theta2)
-    (1e4, 1.5e-6),    # observed 3.0e-7, 5.2e-7
+    pytest.param(1e4, 1.5e-6, marks=pytest.mark.slow),    # observed 3.0e-7, 5.2e-7
 ])
 def test_stiff_panels_follow_the_rigid_oracle_before_latching(oracle, factor, bound):
     t, theta, latch = flexible_angles(factor, T_PRE)
@@ -64,6 +64,7 @@ def test_stiff_panels_follow_the_rigid_oracle_before_latching(oracle, factor, bo
     assert max(g1, g2) < bound
 
 
+@pytest.mark.slow
 def test_stiff_gap_is_compliance():
     """The gap falls as 1/E: a tenfold stiffer panel has a tenfold smaller gap."""
     t = np.arange(0.0, T_PRE + 1e-9, SAMPLE)
@@ -74,6 +75,7 @@ def test_stiff_gap_is_compliance():
     assert 8.0 < ratio < 12.0
 
 
+@pytest.mark.slow
 def test_stiff_panels_latch_joint_2_with_the_oracle():
     """Joint 2 latches first (10.5046 s), before any latch impact: its latch time agrees."""
     ref = oracle_minimal.simulate(10.6, control=False)
