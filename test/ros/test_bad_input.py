@@ -270,18 +270,18 @@ def run_offline(case, tmp: Path) -> dict:
     return {'rc': p.returncode, 'out': p.stdout, 'err': p.stderr, 'wall': time.monotonic() - t0}
 
 
-def run_node(case, slot: int) -> dict:
-    _, _, values, *_ = case
+def run_ros_node(module: str, values: dict, block: str, slot: int) -> dict:
+    """Start ``module`` with ``values`` as -p parameters on its own domain and wait up to 30 s
+    for it to exit: {'rc': exit status (None: still running, killed), 'err': output, 'wall'}."""
     args = []
     for k, v in values.items():
         args += ['-p', f'{k}:={ros_text(v)}']
-    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domains.domain_id('test_bad_input.simulator', slot)),
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domains.domain_id(block, slot)),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
     t0 = time.monotonic()
-    p = subprocess.Popen([sys.executable, '-m', 'spacecraft_sim.ros.simulator_node', '--ros-args',
-                          *args], cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True, start_new_session=True,
-                         preexec_fn=ros_domains.die_with_parent)
+    p = subprocess.Popen([sys.executable, '-m', module, '--ros-args', *args], cwd=ROOT, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                         start_new_session=True, preexec_fn=ros_domains.die_with_parent)
     try:
         out, _ = p.communicate(timeout=30)
     except subprocess.TimeoutExpired:      # the node accepted the value and runs: a failure
@@ -289,6 +289,11 @@ def run_node(case, slot: int) -> dict:
         out, _ = p.communicate()
         return {'rc': None, 'err': out, 'wall': time.monotonic() - t0}
     return {'rc': p.returncode, 'err': out, 'wall': time.monotonic() - t0}
+
+
+def run_node(case, slot: int) -> dict:
+    return run_ros_node('spacecraft_sim.ros.simulator_node', case[2], 'test_bad_input.simulator',
+                        slot)
 
 
 @pytest.fixture(scope='module')
@@ -417,22 +422,8 @@ CTL_IDS = [c[0] for c in CONTROLLER_CASES]
 
 
 def run_controller(values: dict, slot: int) -> dict:
-    args = []
-    for k, v in values.items():
-        args += ['-p', f'{k}:={ros_text(v)}']
-    env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domains.domain_id('test_bad_input.controller', slot)),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
-    p = subprocess.Popen([sys.executable, '-m', 'spacecraft_sim_controller.pd_controller', '--ros-args', *args],
-                         cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                         text=True, start_new_session=True,
-                         preexec_fn=ros_domains.die_with_parent)
-    try:
-        out, _ = p.communicate(timeout=30)
-    except subprocess.TimeoutExpired:      # the node accepted the value and runs: a failure
-        os.killpg(p.pid, 9)
-        out, _ = p.communicate()
-        return {'rc': None, 'err': out}
-    return {'rc': p.returncode, 'err': out}
+    return run_ros_node('spacecraft_sim_controller.pd_controller', values,
+                        'test_bad_input.controller', slot)
 
 
 @pytest.fixture(scope='module')
