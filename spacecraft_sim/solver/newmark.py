@@ -95,6 +95,49 @@ class Newmark(Integrator):
         """Restart the peak normal forces from 0 (e.g. per sampling interval)."""
         self.P.cl_out[:, 3] = 0.0
 
+    # --- per-step impact statistics (solver/compiled/statistics.py) ---------------------
+    def impact_totals(self) -> dict:
+        """Per joint (indexed by joint - 1; 0 for ideal joints), cumulative since t = 0:
+        impacts, contact_time (s), force_integral (int F_n dt, N s), force_sq_integral
+        (N^2 s), unlogged (impacts the log could not hold), and peak (largest F_n since
+        :meth:`reset_window_peaks`, N)."""
+        n_j = len(self.latch_times)
+        out = {k: np.zeros(n_j) for k in ('impacts', 'contact_time', 'force_integral',
+                                          'force_sq_integral', 'peak', 'unlogged')}
+        for c, j in enumerate(self.P.cl_joint):
+            S = self.P.st_cl[c]
+            for key, col in (('impacts', 0), ('contact_time', 1), ('force_integral', 2),
+                             ('force_sq_integral', 3), ('peak', 5), ('unlogged', 8)):
+                out[key][j] = S[col]
+        return out
+
+    def drain_impacts(self) -> list:
+        """The impacts finished since the last drain, per joint: (k, 2) arrays of (start
+        time s, impulse int F_n dt N s); the log is emptied."""
+        out = [np.zeros((0, 2)) for _ in self.latch_times]
+        for c, j in enumerate(self.P.cl_joint):
+            k = int(self.P.st_cl[c, 10])
+            out[j] = self.P.st_imp[c, :k].copy()
+            self.P.st_cl[c, 10] = 0.0
+        return out
+
+    def reset_window_peaks(self) -> None:
+        """Restart the peaks of :meth:`impact_totals` from 0."""
+        self.P.st_cl[:, 5] = 0.0
+
+    def latch_stop(self) -> dict:
+        """Per joint (indexed by joint - 1): stop_contacts (started so far) and, of the first
+        stop contact after the latch engaged, impulse (int T_lock dt, N m s), peak_torque
+        (N m), peak_force and force_impulse (the joint's clearance contact during it: N, N s;
+        0 for an ideal joint), start, end (s; NaN until it ended) and over (bool)."""
+        L = self.P.st_lat
+        over = L[:, 7] != 0.0
+        return {'stop_contacts': L[:, 0].copy(), 'impulse': L[:, 2].copy(),
+                'peak_torque': L[:, 3].copy(), 'peak_force': L[:, 4].copy(),
+                'force_impulse': L[:, 5].copy(),
+                'start': np.where(L[:, 0] > 0, L[:, 8], np.nan),
+                'end': np.where(over, L[:, 9], np.nan), 'over': over}
+
     def generalized_force(self) -> np.ndarray:
         """Q(q, v) from the compiled assembly (no tangents)."""
         m = self.model

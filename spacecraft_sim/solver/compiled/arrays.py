@@ -75,6 +75,7 @@ def contacts_from_arrays(model, state, out, peak=None) -> None:
 def build_arrays(model, pos=None, kl=None, ku=None, pd_override=None, coupled=True):
     """The :class:`~spacecraft_sim.solver.compiled.assemble.FastArrays` of a SpacecraftModel."""
     from spacecraft_sim.solver.compiled.assemble import FastArrays
+    from spacecraft_sim.solver.compiled.statistics import statistics_arrays
     chain = model.chain
     n, m = model.n, model.n_constraints
     N = n + m
@@ -121,7 +122,10 @@ def build_arrays(model, pos=None, kl=None, ku=None, pd_override=None, coupled=Tr
         pos=np.asarray(pos, np.int64), kl=int(kl), ku=int(ku), coupled=bool(coupled),
         **dict(zip(('cl_pos', 'cl_dir', 'cl_par', 'cl_state', 'cl_out'), clearance_arrays(model))),
         max_pen=float(model.cfg['solver.max_penetration']),
-        max_vv=float(model.cfg['solver.max_velocity_violation']))
+        max_vv=float(model.cfg['solver.max_velocity_violation']),
+        cl_joint=np.array([joint.joint - 1 for joint in model.contacts], np.int64),
+        **dict(zip(('st_cl', 'st_imp', 'st_lat'),
+                   statistics_arrays(len(model.contacts), len(amap.a)))))
 
 
 def matrix_pattern(model, coupling: bool = True) -> np.ndarray:

@@ -35,6 +35,8 @@ FastArrays = namedtuple('FastArrays', [
     'cl_state', 'cl_out',                       # their mutable onset state and outputs
     'max_pen',                                  # solver.max_penetration [m]
     'max_vv',                                   # solver.max_velocity_violation [m/s]
+    'cl_joint',                                 # joint (0-based) of each clearance joint
+    'st_cl', 'st_imp', 'st_lat',                # per-step statistics (compiled/statistics.py)
 ])
 
 Work = namedtuple('Work', ['Q', 'theta', 'gcol', 'gval', 'theta_dot', 'tau', 'dtau', 'dtau_v',
@@ -96,6 +98,33 @@ def _add(J, P, i, j, x):
 
 
 @jit
+def joint_kinematics(P, W, q, v, theta_ref):
+    """Joint angles theta (unwrapped against theta_ref), their gradients d theta / d q
+    (W.gcol, W.gval: <= 8 coordinates each) and rates theta_dot = G v into W."""
+    k_j = len(P.ang_a)
+    theta, gcol, gval = W.theta, W.gcol, W.gval
+    gval[:, :] = 0.0
+    for k in range(k_j):
+        for side in range(2):
+            mdir = P.ang_a[k] if side == 0 else P.ang_b[k]
+            dx, dy = _direction(P, q, mdir)
+            gx, gy = angle_gradient(dx, dy)
+            s = P.ang_sign[k] * (1.0 if side == 0 else -1.0)
+            for c in range(4):
+                col = P.dir_idx[mdir, c]
+                gcol[k, 4 * side + c] = col
+                if col >= 0:
+                    gval[k, 4 * side + c] = s * _DSGN[c] * (gx if _DCMP[c] == 0 else gy)
+    joint_angles(P, q, theta_ref, theta)
+    theta_dot = W.theta_dot
+    theta_dot[:] = 0.0
+    for k in range(k_j):
+        for c in range(8):
+            if gcol[k, c] >= 0:
+                theta_dot[k] += gval[k, c] * v[gcol[k, c]]
+
+
+@jit
 def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r, J, want_jac,
              coupling):
     """Residual r = [bh2 (M a - Q) + Phi_q^T mu; Phi] (natural order) and, if want_jac, the
@@ -117,27 +146,8 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
     Q[:] = 0.0
     if want_jac:
         J[:, :] = 0.0
-    # --- joint angles, gradients (<= 8 coordinates each) ----------------------------
-    theta, gcol, gval = W.theta, W.gcol, W.gval
-    gval[:, :] = 0.0
-    for k in range(k_j):
-        for side in range(2):
-            mdir = P.ang_a[k] if side == 0 else P.ang_b[k]
-            dx, dy = _direction(P, q, mdir)
-            gx, gy = angle_gradient(dx, dy)
-            s = P.ang_sign[k] * (1.0 if side == 0 else -1.0)
-            for c in range(4):
-                col = P.dir_idx[mdir, c]
-                gcol[k, 4 * side + c] = col
-                if col >= 0:
-                    gval[k, 4 * side + c] = s * _DSGN[c] * (gx if _DCMP[c] == 0 else gy)
-    joint_angles(P, q, theta_ref, theta)
-    theta_dot = W.theta_dot
-    theta_dot[:] = 0.0
-    for k in range(k_j):
-        for c in range(8):
-            if gcol[k, c] >= 0:
-                theta_dot[k] += gval[k, c] * v[gcol[k, c]]
+    joint_kinematics(P, W, q, v, theta_ref)
+    theta, theta_dot, gcol, gval = W.theta, W.theta_dot, W.gcol, W.gval
     # --- springs + cable loop + latches ----------------------------------------------
     tau = W.tau
     for k in range(k_j):

@@ -65,6 +65,7 @@ from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, assemble,
                                                      hub_yaw, joint_angles, make_work)
 from spacecraft_sim.solver.compiled.banded import band_lu, band_solve
 from spacecraft_sim.solver.compiled.contact import accept_contacts, add_contacts, contact_error
+from spacecraft_sim.solver.compiled.statistics import record_step
 from spacecraft_sim.solver.step_control import ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK
 
 OK, NEWTON_FAILED, NON_FINITE, PENETRATION, VELOCITY_VIOLATION = 0, 1, 2, 3, 4
@@ -262,6 +263,7 @@ def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times, detail):
             frac = (P.lat_angle[k] - th0) / (th1 - th0) if th1 != th0 else 1.0
             latch_times[k] = t[0] - h + h * min(max(frac, 0.0), 1.0)
         theta_ref[k] = theta_new[k]
+    record_step(P, W, h, t[0], q, v, theta_ref, engaged)
     return OK
 
 
