@@ -6,6 +6,8 @@
   a solver failure exits 1 with the time and reason, keeping the CSV rows written so far.
 * ``recover BAG_DIR``: rebuild a readable bag after a crash (``bag.recover``).
 * ``study NAME|all --out DIR [--duration S]``: the paper's comparison studies (``studies``).
+* ``reference [--out DIR] [--case C ...]``: the fine-step reference ensemble of the
+  clearance scenarios (``studies.ensemble``).
 * ``plot BAG_DIR [--out DIR]``: time-history figures from a recorded bag (``bag_plot``).
 * ``main``: the three ROS nodes and a bag (``ros.main_job``); ``params``: the parameter table.
 
@@ -78,6 +80,20 @@ def cmd_params(args) -> int:
     return 0
 
 
+def cmd_reference(args) -> int:
+    from spacecraft_sim.studies import ensemble
+    cases = args.case or list(ensemble.CASES)
+    bad = [c for c in cases if c not in ensemble.CASES]
+    if bad or args.duration <= 0 or args.workers < 1:
+        print(f"error: --case {bad[0]!r} is not one of {', '.join(ensemble.CASES)}" if bad else
+              f'error: --duration = {args.duration:g} must be > 0 and --workers = '
+              f'{args.workers} >= 1', file=sys.stderr)
+        return 2
+    ensemble.build(args.out, cases, args.duration, args.workers)
+    print(f'reference ensemble written to {args.out}/ (reference.md, one JSON per case)')
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='python -m spacecraft_sim',
                                 description='Spacecraft solar-array deployment simulator (offline).')
@@ -103,6 +119,14 @@ def build_parser() -> argparse.ArgumentParser:
     st = sub.add_parser('study', help="run the paper's comparison studies; figures and results.md")
     command.add_arguments(st)
     st.set_defaults(func=command.cmd_study)
+    rf = sub.add_parser('reference', help='run the fine-step reference ensemble of the '
+                        'clearance scenarios (docs/reference/)')
+    rf.add_argument('--out', default='docs/reference', help='output directory')
+    rf.add_argument('--case', action='append', default=[], metavar='CASE',
+                    help='only this case (repeatable; default: all)')
+    rf.add_argument('--duration', type=float, default=24.0, help='simulated seconds')
+    rf.add_argument('--workers', type=int, default=2, help='worker processes')
+    rf.set_defaults(func=cmd_reference)
     pl = sub.add_parser('plot', help='draw the time-history figures from a recorded bag')
     bag_plot.add_arguments(pl)
     pl.set_defaults(func=bag_plot.cmd_plot)
