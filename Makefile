@@ -43,9 +43,14 @@ bench: setup
 clean:
 	rm -rf .venv build *.egg-info
 
+.PHONY: reference studies
+# The fine-step reference ensemble of the clearance scenarios (docs/reference/: one JSON per
+# case with every member's figures, reference.md). About 25 CPU-minutes.
+reference: setup
+	$(PY) -m spacecraft_sim reference --out docs/reference
+
 # The paper's studies, full 24 s span (docs/results/: figures, results.md, data/*.npz), in a
 # pool of two worker processes. Add e.g. STUDY_ARGS='--budget 1300' to cap the wall time of
 # every run (runs are then marked truncated in results.md).
-.PHONY: studies
 studies: setup
 	$(PY) -m spacecraft_sim study all --out docs/results $(STUDY_ARGS)

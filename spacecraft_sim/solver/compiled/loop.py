@@ -41,7 +41,8 @@ clearance joints' eccentricities, PI controller of Hairer & Wanner II, Sec. IV.2
 After each accepted step :func:`_accept` unwraps the joint angles and the hub yaw onto the
 references ``theta_ref``, ``yaw_ref``, records the clearance joints' onset state, engages
 latches whose angle reached the latch angle (latch time interpolated linearly in the step),
-and checks the state: status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (2),
+accumulates the impact statistics (:func:`statistics.record_step`), and checks the state:
+status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (2),
 ``PENETRATION`` (3: ``detail`` = [contact index, penetration]) or ``VELOCITY_VIOLATION``
 (4: ``detail`` = [-1, max |Phi_q v|]); ``t[0]`` is then the time reached.
 
