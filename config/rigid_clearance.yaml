@@ -2,11 +2,15 @@
 # revolute clearance joints, radial clearance 0.2 mm (R_j = 10.0 mm, R_b = 10.2 mm), steel
 # journal in brass bearing (K from Eq. 41 = 7.43e10 N/m^1.5), C_e = 0.9, c_f = 0.01.
 # dt is the largest step; the error-controlled stepping (solver.step_control) refines it
-# through impacts.
+# through impacts. The error tolerance 1e-11 m resolves the ~50 impacts of the first second
+# to the independent free-body reference (docs/validation/clearance_oracle.md: pre-latch
+# joint angles within 1.5e-5 rad, against 1.5e-4 rad at 1e-7 m, for twice the wall time).
 simulator:
   ros__parameters:
     scenario: rigid_clearance
     dt: 0.0002
+    solver:
+      error_tolerance: 1.0e-11
     panels:
       count: 2
       model: rigid

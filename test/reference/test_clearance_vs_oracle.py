@@ -22,35 +22,33 @@ sys.path.insert(0, ROOT)
 from bench.clearance_oracle import figures, ours, reference  # noqa: E402
 
 FAST_SPAN = 1.5          # s: the bouncing phase (about 90 impacts) and the start of the sweep
-SHIPPED = (2e-4, 1e-7)   # dt, solver.error_tolerance of config/rigid_clearance.yaml
-TIGHT = (2e-4, 1e-11)    # the tolerance at which the pre-latch target is met
+COARSE = (2e-4, 1e-7)    # dt, solver.error_tolerance of the flexible clearance scenario
+SHIPPED = (2e-4, 1e-11)  # those of config/rigid_clearance.yaml: the pre-latch target is met
 REF_RTOL = 1e-10
 EARLY_SPAN = 0.3         # s: the first ~15 impacts
 
 # Bounds: about three times the gaps observed (docs/validation/clearance_oracle.md and the
 # fast runs here), or the issue's target.
-BOUNCE_BOUND = 4.5e-4          # observed 1.49e-4 rad (t < 1 s, shipped)
-SMOOTH_BOUND_FAST = 2e-5       # observed 5.6e-6 rad (1 s to 1.5 s, shipped)
+BOUNCE_BOUND = 4.5e-4          # observed 1.49e-4 rad (t < 1 s, coarse)
+SMOOTH_BOUND_FAST = 2e-5       # observed 5.6e-6 rad (1 s to 1.5 s, coarse)
 HUB_BOUND_FAST = 5e-7          # observed 1.4e-7 m
 EARLY_BOUND = 2.5e-7           # observed 7.8e-8 rad (0-0.3 s at tolerance 1e-11)
 TARGET = 3e-5                  # issue: pre-latch angles within 3e-5 rad of the reference
-SHIPPED_GAP_BOUND = 4.5e-4     # observed 1.49e-4 rad
-SHIPPED_SMOOTH_BOUND = 5e-5    # observed 1.7e-5 rad (1 s to the first latch)
+COARSE_GAP_BOUND = 4.5e-4      # observed 1.49e-4 rad
+COARSE_SMOOTH_BOUND = 5e-5     # observed 1.7e-5 rad (1 s to the first latch)
 LATCH1_BOUND = 2e-3            # s: the reference's own spread over rtol 1e-10..1e-12, 1.8 ms
-LATCH2_BOUND = {'shipped': 6e-5,   # observed 2.0e-5 s; the reference's spread is 1e-6 s
-                'tight': 3e-6}   # observed 8e-7 s
+LATCH2_BOUND = {'coarse': 6e-5,    # observed 2.0e-5 s; the reference's spread is 1e-6 s
+                'shipped': 3e-6}   # observed 8e-7 s
 HUB_BOUND = 1e-5               # observed <= 3.4e-6 m; the reference's spread 3.6e-6 m
 MEAN_YAW_BOUND = 1e-4          # observed <= 3.4e-5 rad; our own spread 5.2e-5 rad
-SHIPPED_REASON = (
-    'the shipped solver.error_tolerance (1e-7 m on the eccentricity, against peak '
-    'penetrations of ~5 um) under-resolves each impact (the first impact\'s rebound is '
-    '3.4 % off at 1e-7, 7e-6 at 1e-11); the bouncing of the first second amplifies it '
-    'to 1.5e-4 rad; met at tolerance 1e-11 (test below)')
+# Why the shipped tolerance is 1e-11 m: at 1e-7 m on the eccentricity (against peak
+# penetrations of ~5 um) each impact is under-resolved (the first impact's rebound is 3.4 %
+# off at 1e-7, 7e-6 at 1e-11) and the bouncing of the first second amplifies it to 1.5e-4 rad.
 
 
 @pytest.fixture(scope='module')
 def fast_pair():
-    return ours(*SHIPPED, FAST_SPAN), reference(REF_RTOL, FAST_SPAN)
+    return ours(*COARSE, FAST_SPAN), reference(REF_RTOL, FAST_SPAN)
 
 
 def test_reference_stiffness_is_eq41_of_steel_in_brass():
@@ -94,11 +92,16 @@ def test_first_impacts_agree_at_a_tight_tolerance():
 @pytest.fixture(scope='module')
 def full():
     ref = reference(1e-11, 24.0)
-    return ref, {s: figures(ours(*s, 24.0), ref) for s in (SHIPPED, TIGHT)}
+    return ref, {s: figures(ours(*s, 24.0), ref) for s in (COARSE, SHIPPED)}
+
+
+def test_shipped_settings_are_those_tested():
+    from spacecraft_sim.config import load_config
+    cfg = load_config(os.path.join(ROOT, 'config', 'rigid_clearance.yaml'))
+    assert (cfg['dt'], cfg['solver.error_tolerance']) == SHIPPED
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=SHIPPED_REASON)
 def test_pre_latch_angles_meet_the_target_at_the_shipped_settings(full):
     _, f = full
     print(f'shipped: pre-latch max |dtheta| {f[SHIPPED]["pre_latch_gap"]:.2e} rad')
@@ -106,32 +109,23 @@ def test_pre_latch_angles_meet_the_target_at_the_shipped_settings(full):
 
 
 @pytest.mark.slow
-def test_pre_latch_angles_at_the_shipped_settings_stay_at_the_observed_gap(full):
+def test_pre_latch_angles_at_the_coarse_tolerance_stay_at_the_observed_gap(full):
     _, f = full
-    assert f[SHIPPED]['pre_latch_gap'] < SHIPPED_GAP_BOUND
-    assert f[SHIPPED]['smooth_gap'] < SHIPPED_SMOOTH_BOUND
+    assert f[COARSE]['pre_latch_gap'] < COARSE_GAP_BOUND
+    assert f[COARSE]['smooth_gap'] < COARSE_SMOOTH_BOUND
 
 
 @pytest.mark.slow
-def test_pre_latch_angles_meet_the_target_at_a_tight_tolerance(full):
-    _, f = full
-    print(f'tolerance 1e-11: pre-latch max |dtheta| {f[TIGHT]["pre_latch_gap"]:.2e} rad')
-    assert f[TIGHT]['pre_latch_gap'] < TARGET
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason='joint 2 latches 2e-5 s late at the shipped tolerance '
-                   '(under-resolved impacts, as above); within 1e-6 s at tolerance 1e-11')
 def test_latch_2_within_the_reference_spread_at_the_shipped_settings(full):
     ref, f = full
-    assert abs(f[SHIPPED]['latch_times'][1] - ref['latch_times'][1]) < 3e-6
+    assert abs(f[SHIPPED]['latch_times'][1] - ref['latch_times'][1]) < LATCH2_BOUND['shipped']
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize('setting', ['shipped', 'tight'])
+@pytest.mark.parametrize('setting', ['coarse', 'shipped'])
 def test_latch_times_hub_and_mean_yaw(full, setting):
     ref, figs = full
-    f = figs[SHIPPED if setting == 'shipped' else TIGHT]
+    f = figs[SHIPPED if setting == 'shipped' else COARSE]
     dl = np.abs(f['latch_times'] - ref['latch_times'])
     r = figures(ref, ref)
     dxy = max(abs(f['x_end'] - r['x_end']), abs(f['y_end'] - r['y_end']))
