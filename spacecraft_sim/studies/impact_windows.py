@@ -6,7 +6,7 @@ Per joint and window [i, i + 1) s (an impact belongs to the window it starts in)
 impacts per second, contact fraction, mean and rms normal force (int F_n dt / T,
 sqrt(int F_n^2 dt / T)), impulse quantiles (50/90/99 % of the impacts' int F_n dt; NaN
 without impacts) and the peak normal force (over every accepted step). Per run: the latch
-times, the hub position at the end, the mean and amplitude (half peak-to-peak) of the
+times, the hub position and the angular momentum about the centre of mass at the end, the mean and amplitude (half peak-to-peak) of the
 sampled yaw over 20-24 s (``studies.metrics``), the first latch-stop contact of each joint
 (impulse of T_lock, its peak, the joint's peak clearance force and impulse during it) and
 the integrator's counters.
@@ -92,6 +92,7 @@ def collect(cfg, duration: float = 24.0, sample: float = 0.01, window: float = 1
         'duration': float(duration), 'sample': float(sample), 'window': float(window),
         'latch_times': _nan_list(sim.latch_times),
         'x_end': float(o.x), 'y_end': float(o.y),
+        'angular_momentum_end': float(sim.model.chain.angular_momentum(s.q, s.v)),
         'yaw_mean_20_24': metrics.win_mean(h), 'yaw_amp_20_24': metrics.win_amp(h),
         'first_stop': {k: _nan_list(np.asarray(stop[k], float))
                        for k in ('impulse', 'peak_torque', 'peak_force', 'force_impulse',
