@@ -5,11 +5,12 @@ any working directory.
 Search order for a name (``flexible_clearance``, ``flexible_clearance.yaml`` or
 ``config/flexible_clearance.yaml``) that is not an existing path:
 
-1. ``<prefix>/share/spacecraft_sim/config/`` for each prefix of ``AMENT_PREFIX_PATH``, in
+1. ``config/`` of the source tree holding this package, when the package runs from one (a
+   checkout uses its own scenario files, not those of an earlier install);
+2. ``<prefix>/share/spacecraft_sim/config/`` for each prefix of ``AMENT_PREFIX_PATH``, in
    order (colcon install spaces);
-2. ``<sys.prefix>/share/spacecraft_sim/config/`` (``pip install``: setup.py installs the
-   scenario files there);
-3. ``config/`` of the source tree holding this package, when present.
+3. ``<sys.prefix>/share/spacecraft_sim/config/`` (``pip install``: setup.py installs the
+   scenario files there).
 """
 from __future__ import annotations
 
@@ -26,10 +27,9 @@ SOURCE_CONFIG = Path(__file__).resolve().parents[2] / 'config'
 def search_dirs() -> list[Path]:
     """The directories searched for a scenario name, in order (existing or not)."""
     prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    dirs = [Path(p) / 'share' / PACKAGE / 'config' for p in prefixes]
+    dirs = [SOURCE_CONFIG] if SOURCE_CONFIG.is_dir() else []
+    dirs += [Path(p) / 'share' / PACKAGE / 'config' for p in prefixes]
     dirs.append(Path(sys.prefix) / 'share' / PACKAGE / 'config')
-    if SOURCE_CONFIG.is_dir():
-        dirs.append(SOURCE_CONFIG)
     unique: list[Path] = []
     for d in dirs:
         if d not in unique:

@@ -1,5 +1,6 @@
-"""Scenario files are found by name from any working directory (installed share directory,
-then the source tree); a missing one is a ConfigError saying where it looked."""
+"""Scenario files are found by name from any working directory (the source tree when the
+package runs from one, then the installed share directories); a missing one is a
+ConfigError saying where it looked."""
 import os
 import sys
 from pathlib import Path
@@ -30,21 +31,24 @@ def test_existing_path_is_taken_as_given(tmp_path, monkeypatch):
     assert load_config('config/flexible_clearance.yaml')['scenario'] == 'mine'
 
 
-def test_search_order_ament_prefixes_then_sys_prefix_then_source(tmp_path, monkeypatch):
+def test_search_order_source_then_ament_prefixes_then_sys_prefix(tmp_path, monkeypatch):
     first, second = tmp_path / 'a', tmp_path / 'b'
     for prefix in (first, second):
         d = prefix / 'share' / 'spacecraft_sim' / 'config'
         d.mkdir(parents=True)
-        (d / 'rigid_ideal.yaml').write_text(
-            f'simulator:\n  ros__parameters:\n    scenario: {prefix.name}\n')
+        for name in ('rigid_ideal', 'installed_only'):
+            (d / f'{name}.yaml').write_text(
+                f'simulator:\n  ros__parameters:\n    scenario: {prefix.name}\n')
     monkeypatch.setenv('AMENT_PREFIX_PATH', os.pathsep.join([str(first), str(second)]))
     monkeypatch.chdir(tmp_path)
     dirs = search_dirs()
-    assert dirs[:3] == [first / 'share/spacecraft_sim/config',
-                        second / 'share/spacecraft_sim/config',
-                        Path(sys.prefix) / 'share/spacecraft_sim/config']
-    assert dirs[-1] == SOURCE_CONFIG == ROOT / 'config'
-    assert load_config('rigid_ideal')['scenario'] == 'a'
+    assert dirs == [SOURCE_CONFIG, first / 'share/spacecraft_sim/config',
+                    second / 'share/spacecraft_sim/config',
+                    Path(sys.prefix) / 'share/spacecraft_sim/config']
+    assert SOURCE_CONFIG == ROOT / 'config'
+    # the checkout's own file wins over an install's; an install fills in what it lacks
+    assert load_config('rigid_ideal')['scenario'] == 'rigid_ideal'
+    assert load_config('installed_only')['scenario'] == 'a'
 
 
 def test_missing_scenario_says_where_it_looked(tmp_path, monkeypatch):

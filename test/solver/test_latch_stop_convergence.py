@@ -19,8 +19,10 @@ BOUND = 0.01
 
 
 def _first_stop(name, level):
-    cfg = load_config(scenario_path(name), {'dt': 2e-4 / 2 ** level,
-                                            'solver.error_tolerance': 1e-7 / 8 ** level})
+    shipped = load_config(scenario_path(name))
+    cfg = load_config(scenario_path(name), {
+        'dt': shipped['dt'] / 2 ** level,
+        'solver.error_tolerance': shipped['solver.error_tolerance'] / 8 ** level})
     sim = Simulation(cfg)
     sim.advance(T_END)
     return sim.solver.latch_stop()
