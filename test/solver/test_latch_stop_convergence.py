@@ -5,9 +5,11 @@ The impulse of the stop torque over a joint's first stop contact after its latch
 with the step; its peak and the clearance joint's peak force during it depend on the
 rattle's impact sequence and do not (they are reported with the reference ensemble's
 spread, docs/reference/reference.md). Step halving: dt / 2 with the error tolerance / 8
-(the local error is O(h^3)). Measured (2026-12-16): 0.18 % (rigid) and 0.16 % (flexible)
-at the worse joint between the shipped settings and one halving; bound 1 %, inside the 5 %
-the latch-stop figure is specified to.
+(the local error is O(h^3)). Measured (2026-12-16) between the scenario file's settings
+and one halving, at the worse joint: 0.72 % (rigid_clearance, tolerance 1e-11 -> 1.25e-12;
+joint 1, whose stop contact falls in joint 2's rattle: the reference ensemble spreads it by
++-0.4 %) and 0.16 % (flexible_clearance, 1e-7 -> 1.25e-8). Bound 2 %, inside the 5 % the
+latch-stop figure is specified to.
 """
 import pytest
 
@@ -15,7 +17,7 @@ from spacecraft_sim.config import load_config, scenario_path
 from spacecraft_sim.simulation import Simulation
 
 T_END = 11.5          # both latches engage by ~10.7 s; the first stop contacts end by 10.85 s
-BOUND = 0.01
+BOUND = 0.02
 
 
 def _first_stop(name, level):
