@@ -4,7 +4,8 @@
 # dt is the largest step; the error-controlled stepping (solver.step_control) refines it
 # through impacts. The error tolerance 1e-11 m resolves the ~50 impacts of the first second
 # to the independent free-body reference (docs/validation/clearance_oracle.md: pre-latch
-# joint angles within 1.5e-5 rad, against 1.5e-4 rad at 1e-7 m, for twice the wall time).
+# joint angles within 1.5e-5 rad, against 1.5e-4 rad at 1e-7 m). It costs 6x the steps
+# over 24 s (770k against 123k: the post-latch rattle) and 3.4x the wall time.
 simulator:
   ros__parameters:
     scenario: rigid_clearance
