@@ -7,6 +7,8 @@
 * ``recover BAG_DIR``: rebuild a readable bag after a crash (``bag.recover``).
 * ``study NAME|all --out DIR [--duration S]``: the paper's comparison studies (``studies``).
 * ``plot BAG_DIR [--out DIR]``: time-history figures from a recorded bag (``bag_plot``).
+* ``campaign SPEC --out DIR [--scheduler ADDR] [--workers N] [--duration S]``: dispersed runs
+  on Dask into a Parquet table; ``campaign-report DIR``: its summary (``campaign``).
 * ``main``: the three ROS nodes and a bag (``ros.main_job``); ``params``: the parameter table.
 
 A scenario is a name (``flexible_clearance``: the installed ``share/spacecraft_sim/config/``
@@ -106,6 +108,13 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser('plot', help='draw the time-history figures from a recorded bag')
     bag_plot.add_arguments(pl)
     pl.set_defaults(func=bag_plot.cmd_plot)
+    from spacecraft_sim.campaign import command as campaign
+    ca = sub.add_parser('campaign', help='run a campaign of dispersed runs on Dask (Parquet table)')
+    campaign.add_arguments(ca)
+    ca.set_defaults(func=campaign.cmd_campaign)
+    cr = sub.add_parser('campaign-report', help="a campaign's summary (report.md and figures)")
+    campaign.add_report_arguments(cr)
+    cr.set_defaults(func=campaign.cmd_report)
     return p
 
 
