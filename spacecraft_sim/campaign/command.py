@@ -66,11 +66,17 @@ def cmd_campaign(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from spacecraft_sim.campaign.report import write_report
+    from spacecraft_sim.campaign.report import summary, write_markdown
+    from spacecraft_sim.campaign.table import consolidate, read_meta, read_rows
     try:
-        path, figs = write_report(args.dir, worst=args.worst)
+        meta, rows = read_meta(args.dir), read_rows(args.dir)
     except ConfigError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    print(f'wrote {path} and {len(figs)} figures')
+    consolidate(args.dir)
+    s = summary(rows, meta)
+    from spacecraft_sim.campaign.figures import draw     # matplotlib: only now
+    figs = draw(rows, meta, s, args.dir)
+    path = write_markdown(args.dir, meta, s, figs, args.worst)
+    print(f'wrote {path} and {len(figs)} figures ({len(rows)} rows, {s["ok"]} ok)')
     return 0
