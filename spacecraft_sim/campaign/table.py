@@ -69,6 +69,8 @@ class Table:
         self.meta = json.loads(json.dumps(meta_of(spec)))     # as stored: JSON types
         self.parts = self.out / PARTS
         self.parts.mkdir(parents=True, exist_ok=True)
+        for stale in self.parts.glob('.*.tmp'):     # a write cut short by a killed client
+            stale.unlink(missing_ok=True)
         path = self.out / META
         if path.exists():
             old = json.loads(path.read_text())
