@@ -49,3 +49,11 @@ clean:
 .PHONY: studies
 studies: setup
 	$(PY) -m spacecraft_sim study all --out docs/results $(STUDY_ARGS)
+
+# An example campaign: the tolerance dispersion (config/campaigns/tolerance.yaml) at a short
+# span on the local cluster, then its report (build/campaign-example/report.md).
+.PHONY: campaign-example
+campaign-example: setup
+	$(PY) -m spacecraft_sim campaign config/campaigns/tolerance.yaml --out build/campaign-example \
+	    --duration $(or $(CAMPAIGN_DURATION),4)
+	$(PY) -m spacecraft_sim campaign-report build/campaign-example
