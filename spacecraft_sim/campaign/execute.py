@@ -25,8 +25,6 @@ from distributed.diagnostics.plugin import WorkerPlugin
 from spacecraft_sim.campaign.spec import Spec, expand
 from spacecraft_sim.campaign.table import Table
 
-RESULT_TIMEOUT = 24 * 3600.0    # s, longest wait for any one result (a stuck cluster)
-
 
 class WarmUp(WorkerPlugin):
     """Worker plugin: load (or compile) the numba kernels once per worker process."""
@@ -122,9 +120,11 @@ def _error_row(task: dict, exc: BaseException) -> dict:
 
 
 def run_campaign(spec: Spec, out, client, progress: bool = True, stream=None,
-                 on_row=None) -> Counters:
+                 on_row=None, timeout: float | None = None) -> Counters:
     """Run the spec's runs that ``out``'s table does not hold yet on ``client``; each row
-    is written as its run finishes. ``on_row(row)`` is called after each write."""
+    is written as its run finishes. ``on_row(row)`` is called after each write.
+    ``timeout``: wall seconds for the whole campaign (TimeoutError past it; the rows
+    written stay), None for no limit."""
     from distributed import as_completed
     t0 = time.perf_counter()
     table = Table(out, spec)
@@ -140,10 +140,10 @@ def run_campaign(spec: Spec, out, client, progress: bool = True, stream=None,
         for task in tasks:
             f = client.submit(run_task, task, key=f"run-{task['hash']}", pure=False)
             futures[f] = task
-        for f in as_completed(futures, timeout=RESULT_TIMEOUT):
+        for f in as_completed(futures, timeout=timeout):
             task = futures[f]
             try:
-                row = f.result(timeout=RESULT_TIMEOUT)
+                row = f.result()
             except Exception as exc:          # a lost task (e.g. KilledWorker): an error row
                 row = _error_row(task, exc)
             table.write(row, task['values'])

@@ -23,7 +23,6 @@ The status of a row is ``ok``, ``solver_failure`` (with the SolverError message)
 from __future__ import annotations
 
 import ctypes
-import math
 import os
 import socket
 import threading
@@ -133,7 +132,3 @@ def run_task(task: dict) -> dict:
            'message': message, 'worker': f'{socket.gethostname()}:{os.getpid()}'}
     row.update({c: m[c] for c in columns(task['metrics'])})
     return row
-
-
-def is_finite(x) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)

@@ -56,7 +56,7 @@ def same(a, b):
 
 def test_rows_equal_serial_runs_and_resume_runs_nothing(client, tmp_path):
     spec = small_spec()
-    c = run_campaign(spec, tmp_path, client, progress=False)
+    c = run_campaign(spec, tmp_path, client, progress=False, timeout=WAIT)
     assert (c.planned, c.skipped, c.submitted, c.written) == (8, 0, 8, 8)
     rows = read_rows(tmp_path)
     assert [r['run_id'] for r in rows] == list(range(8))
@@ -73,7 +73,7 @@ def test_rows_equal_serial_runs_and_resume_runs_nothing(client, tmp_path):
                for r in rows)
     parts = sorted((tmp_path / PARTS).iterdir())
     stamps = [p.stat().st_mtime_ns for p in parts]
-    again = run_campaign(spec, tmp_path, client, progress=False)
+    again = run_campaign(spec, tmp_path, client, progress=False, timeout=WAIT)
     assert (again.planned, again.skipped, again.submitted, again.written) == (8, 8, 0, 0)
     for old, new in zip(rows, read_rows(tmp_path)):
         same(old, new)                                       # wall times and workers too
@@ -82,7 +82,7 @@ def test_rows_equal_serial_runs_and_resume_runs_nothing(client, tmp_path):
 
 def test_killed_worker_leaves_every_run_exactly_once(client, tmp_path):
     spec = small_spec(duration=5.0, samples=1)               # 4 runs of ~1-3 s
-    before = set(client.run(os.getpid, wait=True).values())
+    before = set(client.run(os.getpid).values())
     killed = []
 
     def kill_a_busy_worker(row):
@@ -95,7 +95,8 @@ def test_killed_worker_leaves_every_run_exactly_once(client, tmp_path):
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)
 
-    c = run_campaign(spec, tmp_path, client, progress=False, on_row=kill_a_busy_worker)
+    c = run_campaign(spec, tmp_path, client, progress=False, on_row=kill_a_busy_worker,
+                     timeout=WAIT)
     assert killed and killed[0] in before
     rows = read_rows(tmp_path)
     assert c.written == 4 and len(rows) == 4
