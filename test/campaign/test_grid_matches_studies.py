@@ -53,3 +53,20 @@ def test_grid_rows_match_the_study_runs(tmp_path):
         want = f'{ref:.{len(shown["mean_yaw"].split(".")[1])}f}'
         assert same_digits(row['mean_yaw'], want), (m.study_run.key, row['mean_yaw'], ref,
                                                     m.solver_diff)
+
+
+def test_the_grid_holds_the_study_runs_and_results_md_is_read():
+    """Fast: the pairing and the printed digits the slow test and the bench rely on."""
+    spec = load_spec(f'{ROOT}/config/campaigns/paper_grid.yaml')
+    matches, missing = study_matches(spec, expand(spec), STUDIES)
+    assert {m.study_run.key for m in matches} == EXPECTED
+    assert len({m.run.hash for m in matches}) == len(EXPECTED)
+    assert all('flexible' not in r.key or 'ideal' in r.key for r in missing)
+    shown = printed(f'{ROOT}/docs/results/results.md')
+    for key in EXPECTED:
+        lat, yaw = shown[key]['latch'], shown[key]['mean_yaw']
+        assert len(lat) == 2 and all(float(t) > 10 for t in lat), shown[key]
+        assert float(yaw) <= 0
+    assert same_digits(10.5634, '10.563') and not same_digits(10.5636, '10.563')
+    assert same_digits(-4e-6, '-0.00000') and same_digits(4e-6, '-0.00000')
+    assert same_digits(float('nan'), 'never')
