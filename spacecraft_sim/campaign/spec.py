@@ -129,17 +129,16 @@ def _number(where: str, value, low=None, whole=False) -> float:
     return int(value) if whole else float(value)
 
 
-def _check_key(name: str, key: str) -> None:
+def _check_key(where: str, key: str, value) -> None:
     if not isinstance(key, str) or template_of(key) is None:
         # the loader's message (closest known key, renamed keys)
         try:
-            load_config(None, {key: None})
+            load_config(None, {key: value})
         except ConfigError as exc:
-            raise _fail(f'dispersion {name!r}', str(exc)) from None
-        raise _fail(f'dispersion {name!r}', f'{key!r} is not a configuration key')
+            raise _fail(where, str(exc)) from None
+        raise _fail(where, f'{key!r} is not a configuration key')
     if param_of(key).node_only:
-        raise _fail(f'dispersion {name!r}', f'{key!r} is read by a ROS node only, not by an '
-                    'offline run')
+        raise _fail(where, f'{key!r} is read by a ROS node only, not by an offline run')
 
 
 def _in_range(name: str, key: str, value, what: str):
@@ -161,8 +160,9 @@ def _dispersion(name: str, body) -> Dispersion:
         keys = [keys]
     if not isinstance(keys, list) or not keys:
         raise _fail(where, "'keys' must be a non-empty list of configuration keys")
+    shown = {n: v for n, v in body.items() if n not in ('dist', 'keys')}
     for k in keys:
-        _check_key(name, k)
+        _check_key(where, k, f'{dist} {shown}')
     need = DISTRIBUTIONS[dist]
     extra = set(body) - {'dist', 'keys', *need}
     if extra:
@@ -217,7 +217,7 @@ def parse_spec(doc, source: str = '<spec>') -> Spec:
     if not isinstance(fixed, dict):
         raise _fail("key 'set'", 'must be a mapping of configuration keys to values')
     for k, v in fixed.items():
-        _check_key('set', k)
+        _check_key("key 'set'", k, v)
     base_cfg = load_config(base, fixed)
     duration = check_value('duration', c.get('duration', base_cfg['duration']),
                            BY_NAME['duration'])
