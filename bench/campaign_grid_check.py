@@ -7,7 +7,7 @@ mean yaw with what ``docs/results/results.md`` prints for that study run, at the
 prints. Prints one line per study run; exit status 1 if any differs or is missing.
 
     .venv/bin/python bench/campaign_grid_check.py [--out build/paper_grid] [--workers 2]
-        [--scheduler tcp://host:8786] [--no-run]
+        [--scheduler tcp://host:8786] [--no-run] [--rerun-differing] [--md PATH]
 
 The full grid is 18 flexible clearance-joint runs of 24 s (~10-20 CPU minutes).
 """
@@ -27,31 +27,53 @@ from spacecraft_sim.campaign.table import read_rows  # noqa: E402
 STUDIES = ('clearance_size', 'material', 'control')
 
 
-def check(spec, out, results_md) -> int:
+def agrees(lat, yaw, p) -> bool:
+    return (all(same_digits(v, t) for v, t in zip(lat, p['latch']))
+            and same_digits(yaw, p['mean_yaw']))
+
+
+def now_printed(study_run, p) -> dict:
+    """The study runner's values of ``study_run`` today, printed with results.md's digits."""
+    from spacecraft_sim.studies.metrics import win_mean
+    from spacecraft_sim.studies.runner import simulate_run
+    h = simulate_run(study_run, 24.0)
+    d = lambda t: len(t.split('.')[1])              # noqa: E731
+    return {'latch': [f'{v:.{d(t)}f}' for v, t in zip(h['latch_times'], p['latch'])],
+            'mean_yaw': f"{win_mean(h):.{d(p['mean_yaw'])}f}"}
+
+
+def check(spec, out, results_md, rerun=False) -> tuple[int, list]:
     from spacecraft_sim.campaign.spec import expand
     rows = {r['hash']: r for r in read_rows(out)}
     shown = printed(results_md)
     matches, missing = study_matches(spec, expand(spec), STUDIES)
     bad = 0
-    print('| study run | grid run | latch t1, t2: printed / grid | mean yaw: printed / grid | '
-          'same digits | solver keys that differ |')
-    print('|---|---|---|---|---|---|')
+    lines = ['| study run | grid run | latch t1, t2: printed / grid | mean yaw: printed / grid | '
+             'same digits as printed | study runner now | solver keys that differ |',
+             '|---|---|---|---|---|---|---|']
     for m in matches:
         key, row, p = m.study_run.key, rows.get(m.run.hash), shown.get(m.study_run.key)
         if row is None or p is None:
-            print(f'| {key} | {m.run.run_id} | missing ({"no row" if row is None else "not printed"}) | | no | |')
+            lines.append(f'| {key} | {m.run.run_id} | missing '
+                         f'({"no row" if row is None else "not printed"}) | | no | | |')
             bad += 1
             continue
         lat = [row['latch_t1'], row['latch_t2']]
-        ok = (row['status'] == 'ok' and all(same_digits(v, t) for v, t in zip(lat, p['latch']))
-              and same_digits(row['mean_yaw'], p['mean_yaw']))
+        ok = row['status'] == 'ok' and agrees(lat, row['mean_yaw'], p)
         bad += not ok
-        print(f"| {key} | {m.run.run_id} | {', '.join(p['latch'])} / {lat[0]:.6f}, {lat[1]:.6f} "
-              f"| {p['mean_yaw']} / {row['mean_yaw']:.7f} | {'yes' if ok else 'NO'} "
-              f"| {m.solver_diff or 'none'} |")
-    print(f'\n{len(matches)} study runs have a grid run; {len(missing)} have none '
-          f"({', '.join(r.key for r in missing)}: rigid or ideal-joint runs, outside the grid)")
-    return 1 if bad else 0
+        now = ''
+        if rerun and not ok:
+            q = now_printed(m.study_run, p)
+            now = (f"{', '.join(q['latch'])}; {q['mean_yaw']}: "
+                   f"{'yes' if agrees(lat, row['mean_yaw'], q) else 'NO'}")
+        lines.append(f"| {key} | {m.run.run_id} | {', '.join(p['latch'])} / {lat[0]:.6f}, "
+                     f"{lat[1]:.6f} | {p['mean_yaw']} / {row['mean_yaw']:.7f} | "
+                     f"{'yes' if ok else 'NO'} | {now} | {m.solver_diff or 'none'} |")
+    lines += ['', f'{len(matches)} study runs have a grid run; {len(missing)} have none '
+              f"({', '.join(r.key for r in missing)}: rigid or ideal-joint runs, outside the "
+              'grid).']
+    print('\n'.join(lines))
+    return (1 if bad else 0), lines
 
 
 def main(argv=None) -> int:
@@ -62,6 +84,9 @@ def main(argv=None) -> int:
     ap.add_argument('--workers', type=int)
     ap.add_argument('--scheduler')
     ap.add_argument('--no-run', action='store_true', help='compare the existing table only')
+    ap.add_argument('--rerun-differing', action='store_true',
+                    help='simulate each differing study run again with the study runner')
+    ap.add_argument('--md', help='also write the table to this markdown file')
     a = ap.parse_args(argv)
     spec = load_spec(a.spec)
     if not a.no_run:
@@ -71,7 +96,22 @@ def main(argv=None) -> int:
             run_campaign(spec, a.out, client)
         finally:
             close_client(client, own_cluster=not a.scheduler)
-    return check(spec, a.out, a.results)
+    rc, lines = check(spec, a.out, a.results, a.rerun_differing)
+    if a.md:
+        import subprocess
+        load = subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()
+        head = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
+                              capture_output=True, text=True).stdout.strip()
+        Path(a.md).write_text('\n'.join([
+            '# The paper grid against the studies', '',
+            f'Generated by `.venv/bin/python bench/campaign_grid_check.py'
+            f"{' --rerun-differing' if a.rerun_differing else ''}` at commit {head} "
+            f'(load: `{load}`): the 24 s rows of config/campaigns/paper_grid.yaml against '
+            'the latch times and 20-24 s mean yaws docs/results/results.md prints for the same '
+            'study runs, at its digits. "study runner now": the study run simulated again '
+            'from its catalog entry, printed with the same digits, and whether the grid row '
+            'agrees with that.', '', *lines, '']))
+    return rc
 
 
 if __name__ == '__main__':
