@@ -51,7 +51,7 @@ def open_client(scheduler: str | None = None, workers: int | None = None):
     else:
         n = workers or os.cpu_count() or 1
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
         client = Client(cluster)      # its workers are spawned with the client's sys.path
     client.register_plugin(WarmUp(), name=WarmUp.name)
     return client
