@@ -6,11 +6,12 @@ Simulates the runs (:mod:`~spacecraft_sim.studies.runner`), then draws the figur
 """
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 from spacecraft_sim.errors import ConfigError
-from spacecraft_sim.studies.catalog import DURATION, STUDIES, resolve
+from spacecraft_sim.studies.catalog import DURATION, STUDIES, base_key, is_companion, resolve
 from spacecraft_sim.studies.runner import load_saved, run_studies
 
 
@@ -28,6 +29,24 @@ def add_arguments(p) -> None:
     p.add_argument('--note', default='', help='a paragraph for results.md (how this run was made)')
     p.add_argument('--from-saved', action='store_true',
                    help='do not simulate: redraw figures and results.md from out/data/*.npz')
+    p.add_argument('--no-companions', action='store_true',
+                   help='do not run the half-step companions (the verdicts then have no '
+                   'uncertainty and read "not resolved")')
+
+
+def command_line(args) -> str:
+    """The invocation that reproduces ``args`` (the options that differ from their defaults)."""
+    words = ['python -m spacecraft_sim study', args.name, '--out', str(args.out)]
+    if args.duration != DURATION:
+        words += ['--duration', f'{args.duration:g}']
+    if args.workers != 2:
+        words += ['--workers', str(args.workers)]
+    if args.budget is not None:
+        words += ['--budget', f'{args.budget:g}']
+    words += [w for rule in args.budget_for for w in ('--budget-for', rule)]
+    words += [flag for flag, on in (('--reuse', args.reuse), ('--from-saved', args.from_saved),
+                                    ('--no-companions', args.no_companions)) if on]
+    return ' '.join(words)
 
 
 def cmd_study(args) -> int:
@@ -42,12 +61,16 @@ def cmd_study(args) -> int:
         rules.append((pat, float(sec)))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    companions = not args.no_companions
+    load0 = os.getloadavg()[0]
     if args.from_saved:
-        hs, wall = load_saved(names, out), 0.0
+        both, wall = load_saved(names, out, companions), 0.0
     else:
         res = run_studies(names, out, args.duration, args.workers, args.reuse,
-                          budget=args.budget, budget_rules=rules)
-        hs, wall = res.histories, res.wall
+                          budget=args.budget, budget_rules=rules, companions=companions)
+        both, wall = res.histories, res.wall
+    hs = {k: h for k, h in both.items() if not is_companion(k)}
+    alt = {base_key(k): h for k, h in both.items() if is_companion(k)} if companions else None
     from spacecraft_sim.studies.figures import draw_study     # matplotlib: only once there is something to draw
     from spacecraft_sim.studies.report import write_report
     figs = {}
@@ -57,7 +80,9 @@ def cmd_study(args) -> int:
         except Exception as exc:                       # a figure bug must not lose the report
             print(f'warning: figures of {n} failed: {exc!r}', file=sys.stderr)
             figs[n] = []
-    path = write_report(names, hs, out, figs, wall=wall, notes=args.note)
+    path = write_report(names, hs, out, figs, wall=wall, notes=args.note, alt=alt,
+                        command=command_line(args),
+                        load=(load0, os.getloadavg()[0]))
     print(f'wrote {path} and {sum(len(v) for v in figs.values())} figures in {out}; '
           f'study wall {wall:.1f} s')
     return 0

@@ -7,10 +7,17 @@ does not reach the span a number needs (a run stopped by its wall budget or a so
 error), gives NaN, which ``f`` prints as 'n/a'. Increments are against a reference run over
 the common span (:func:`relative`); frequencies from the Hann-windowed amplitude spectrum
 (:func:`spectrum`).
+
+A :class:`Figure` is a number with its uncertainty: the same function of the histories
+evaluated on the runs and on their companions (``catalog.companion``: step halved, Newton
+tolerance / 10), u = |run - companion|, raised to a floor where one is known (the bin width
+of a spectrum, the spread of the reference ensemble). :func:`claim` judges a margin
+(positive when a conclusion holds): it holds or fails only beyond twice its uncertainty.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -128,6 +135,9 @@ def spectral_centroid(t, y, t_from=0.0, f_min=0.05, f_max=3.0):
 
 
 def post_latch_start(h):
+    """The later latch time, or None (no history, or a joint never latched)."""
+    if h is None:
+        return None
     lt = np.asarray(h.get('latch_times', [np.nan]))
     return float(np.max(lt)) if len(lt) and not np.any(np.isnan(lt)) else None
 
@@ -136,3 +146,59 @@ def relative(h, ref, channel):
     """(t, h - ref) on the common span (the studies share one sampling grid)."""
     n = min(len(h['t']), len(ref['t']))
     return h['t'][:n], np.asarray(h[channel])[:n] - np.asarray(ref[channel])[:n]
+
+
+# ---------------------------------------------------------------------------------------
+# Figures with uncertainties, and claims judged on them
+
+@dataclass(frozen=True)
+class Figure:
+    value: float          # from the runs
+    u: float              # uncertainty (NaN: no companion, so none known)
+    alt: float = NAN      # from the companions
+
+    def text(self, fmt='{:.3g}', unit='') -> str:
+        u = '' if math.isnan(self.u) else ' +- ' + fmt.format(self.u)
+        return f(self.value, fmt) + u + (f' {unit}' if unit else '')
+
+
+def measure(fn, hs, alt=None, floor: float = 0.0) -> Figure:
+    """``fn(histories)`` on the runs and on their companions (``alt``, keyed like ``hs``);
+    u = max(|difference|, floor)."""
+    v = fn(hs)
+    a = fn(alt) if alt is not None else NAN
+    u = abs(v - a) if not (math.isnan(v) or math.isnan(a)) else NAN
+    return Figure(v, max(u, floor) if not math.isnan(u) else NAN, a)
+
+
+HOLDS, FAILS, UNRESOLVED = 'holds', 'fails', 'not resolved'
+
+
+def claim(margin: Figure) -> str:
+    """HOLDS if the margin exceeds twice its uncertainty, FAILS if it is below minus
+    twice it, else UNRESOLVED (also when the margin or its uncertainty is unknown)."""
+    v, u = margin.value, margin.u
+    if math.isnan(v) or math.isnan(u):
+        return UNRESOLVED
+    return HOLDS if v > 2 * u else FAILS if v < -2 * u else UNRESOLVED
+
+
+def claim_text(name: str, margin: Figure, fmt='{:.2e}', unit='') -> str:
+    """'name: holds (margin m +- u unit)'."""
+    return f'{name}: {claim(margin)} (margin {margin.text(fmt, unit)})'
+
+
+def combine(results) -> str:
+    """One verdict from the claims' results: 'reproduced' if every claim holds, 'not
+    reproduced' if every claim fails, 'not resolved' if none is decided, else 'partly
+    reproduced'; the counts follow when the claims are not unanimous."""
+    results = list(results)
+    n = {r: results.count(r) for r in (HOLDS, FAILS, UNRESOLVED)}
+    if not results or n[UNRESOLVED] == len(results):
+        return 'not resolved'
+    if n[HOLDS] == len(results):
+        return 'reproduced'
+    if n[FAILS] == len(results):
+        return 'not reproduced'
+    return (f"partly reproduced ({n[HOLDS]} of {len(results)} claims hold, {n[FAILS]} fail, "
+            f"{n[UNRESOLVED]} not resolved)")

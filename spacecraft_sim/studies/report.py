@@ -2,20 +2,23 @@
 
 One table per study of the numbers ``metrics`` measures from the saved histories
 (``runner``), the run conditions, the comparison with what the paper reports, and the
-verdicts of ``verdicts``. A run stopped early by its wall budget (``truncated``) or by
+verdicts of ``verdicts``; every figure +- its change to the run's companion
+(``catalog.companion``). A run stopped early by its wall budget (``truncated``) or by
 a solver error is reported with the span it reached.
 """
 from __future__ import annotations
 
 import math
+import os
+import re
 from pathlib import Path
 
 import numpy as np
 
-from spacecraft_sim.studies.catalog import STUDIES
-from spacecraft_sim.studies.metrics import (NAN, ccl_freq, f, peak_abs, rel_end, span, usable, win_amp,
+from spacecraft_sim.studies.catalog import COMPANION, SOLVER, STUDIES
+from spacecraft_sim.studies.metrics import (NAN, peak_abs, rel_window_mean, span, usable, win_amp,
                                             win_mean)
-from spacecraft_sim.studies.verdicts import CONCLUSIONS, VERDICTS
+from spacecraft_sim.studies.verdicts import CONCLUSIONS, EVIDENCE, VERDICTS, post_latch_frequency
 
 __all__ = ['CONCLUSIONS', 'VERDICTS', 'paper_numbers', 'run_conditions', 'study_table',
            'write_report']
@@ -33,27 +36,53 @@ def _status(h):
     return f"truncated (wall budget) at {span(h):.2f} s" if h.get('truncated') else 'complete'
 
 
-def study_table(study, hs) -> list:
-    lines = ['| run | status | span (s) | wall (s) | latch t1, t2 (s) | final yaw (rad) | peak abs yaw (rad) '
-             '| 20-24 s mean yaw (rad) | 20-24 s yaw amplitude (rad) | peak contact force j1, j2 (N) '
-             '| rel. yaw increment (rad) at t | dominant CCL freq. (Hz): whole / post-latch |',
-             '|' + '---|' * 12]
-    ref = hs.get(study.reference.key) if study.reference else None
-    for label, r in study.runs + ([('reference: ' + study.reference.key, study.reference)]
-                                  if study.reference else []):
-        h = hs.get(r.key)
+def _pm(v, a, fmt) -> str:
+    """'v +- |v - a|' (the companion's spread), or 'v' without a companion."""
+    if math.isnan(v):
+        return 'n/a'
+    return fmt.format(v) + ('' if math.isnan(a) else ' +- ' + fmt.format(abs(v - a)))
+
+
+def _latch_pm(h, g) -> str:
+    la = np.asarray(h['latch_times'])
+    lb = np.asarray(g['latch_times']) if usable(g) else np.full(len(la), NAN)
+    return ', '.join('never' if math.isnan(v) else _pm(v, w, '{:.4f}') for v, w in zip(la, lb))
+
+
+def _peak_pm(h, g) -> str:
+    pa = np.asarray(h['peak_contact'])
+    pb = np.asarray(g['peak_contact']) if usable(g) else np.full(len(pa), NAN)
+    return ', '.join(_pm(v, w, '{:.3g}') if v > 0 else '-' for v, w in zip(pa, pb))
+
+
+def _freq(h) -> str:
+    fr, df = post_latch_frequency(h)
+    return 'n/a' if math.isnan(fr) else f'{fr:.3f} ({df:.3f})'
+
+
+TABLE_HEAD = ('| run | status | span (s) | wall (s) | latch t1, t2 (s) | peak abs yaw (rad) '
+              '| 20-24 s mean yaw (rad) | 20-24 s yaw amplitude (rad) | peak contact force j1, j2 (N) '
+              '| 20-24 s mean yaw increment (rad) | dominant CCL freq. after latching (bin width) (Hz) |')
+
+
+def study_table(study, hs, alt=None) -> list:
+    """One row per run: its figures +- the change to its companion (``alt``, same keys)."""
+    alt = alt or {}
+    lines = [TABLE_HEAD, '|' + '---|' * TABLE_HEAD[1:-1].count('|') + '---|']
+    ref = study.reference.key if study.reference else None
+    for label, r in study.runs + ([('reference: ' + ref, study.reference)] if ref else []):
+        h, g = hs.get(r.key), alt.get(r.key)
         if not usable(h):
-            lines.append(f'| {label} (`{r.key}`) | {_status(h)} |' + ' n/a |' * 10)
+            lines.append(f'| {label} (`{r.key}`) | {_status(h)} |' + ' n/a |' * 9)
             continue
-        pk = np.asarray(h['peak_contact'])
-        pk_s = ', '.join(f'{v:.3g}' if v > 0 else '-' for v in pk)
-        tr, dr = rel_end(h, ref) if ref is not None and r.key != study.reference.key else (NAN, NAN)
-        rel_s = f'{dr:.3e} at {tr:.2f} s' if not math.isnan(dr) else 'n/a'
+        if ref and r.key != ref:
+            inc = _pm(rel_window_mean(h, hs.get(ref)), rel_window_mean(g, alt.get(ref)), '{:+.3e}')
+        else:
+            inc = 'n/a'
         lines.append(
-            f"| {label} (`{r.key}`) | {_status(h)} | {span(h):.2f} | {h['wall']:.0f} | {_latch(h)} "
-            f"| {h['yaw'][-1]:.5f} | {peak_abs(h):.5f} | {f(win_mean(h), '{:.5f}')} "
-            f"| {f(win_amp(h), '{:.2e}')} | {pk_s} | {rel_s} "
-            f"| {f(ccl_freq(h), '{:.3f}')} / {f(ccl_freq(h, True), '{:.3f}')} |")
+            f"| {label} (`{r.key}`) | {_status(h)} | {span(h):.2f} | {h['wall']:.0f} | {_latch_pm(h, g)} "
+            f"| {_pm(peak_abs(h), peak_abs(g), '{:.5f}')} | {_pm(win_mean(h), win_mean(g), '{:.6f}')} "
+            f"| {_pm(win_amp(h), win_amp(g), '{:.3e}')} | {_peak_pm(h, g)} | {inc} | {_freq(h)} |")
     return lines
 
 
@@ -87,45 +116,83 @@ def paper_numbers(hs) -> list:
             'paper; the spec says not to chase it) |', '']
 
 
-def write_report(names, hs: dict, out: Path, figs: dict, wall: float = 0.0, notes: str = '') -> Path:
+VERDICT_LINE = re.compile(r'^- \*\*(C\d)\. .*?\*\* Verdict: \*\*(.*?)\*\*\.', re.M)
+
+
+def previous_verdicts(path: Path) -> dict:
+    """{'C1': verdict, ...} of an earlier results.md ({} if there is none)."""
+    return dict(VERDICT_LINE.findall(path.read_text())) if path.exists() else {}
+
+
+def verdict_changes(before: dict, after: dict) -> list:
+    """Lines saying which verdicts changed from ``before`` to ``after``."""
+    if not before:
+        return []
+    L = ['## Verdicts against the previous results.md', '']
+    for cid, v in after.items():
+        old = before.get(cid, 'absent')
+        L.append(f'- {cid}: ' + ('unchanged' if old == v else f'**{old}** -> **{v}**'))
+    return L + ['']
+
+
+def _block(pairs) -> str:
+    return ', '.join(f'{k} = {v:g}' for k, v in pairs)
+
+
+def write_report(names, hs: dict, out: Path, figs: dict, wall: float = 0.0, notes: str = '',
+                 alt: dict | None = None, command: str = '', load: tuple = ()) -> Path:
+    """Write ``out/results.md``: the tables, the figures, the verdicts (with ``alt``, the
+    companions' histories under the runs' keys, the uncertainties) and, when ``out`` held an
+    earlier results.md, which verdicts changed."""
     out = Path(out)
+    path = out / 'results.md'
+    before = previous_verdicts(path)
+    cmd = command or 'python -m spacecraft_sim study all --out docs/results'
+    ld = (f' Load average (1 min, {os.cpu_count()} cores) {load[0]:.2f} at the start, {load[1]:.2f} '
+          'at the end.' if len(load) == 2 else '')
     L = ['# Results: the paper\'s studies reproduced', '',
-         'Generated by `python -m spacecraft_sim study all --out docs/results` '
-         '(spacecraft_sim/studies/: catalog, runner, metrics, verdicts, report, figures). '
-         'Model and parameters: shared/model-spec.md; nothing was tuned to agree with the paper. '
-         f'Wall time of the invocation that wrote this file: {wall:.0f} s (per-run wall times below).', '']
+         f'Generated by `{cmd}` (spacecraft_sim/studies/: catalog, runner, metrics, verdicts, '
+         'report, figures). Model and parameters: shared/model-spec.md; nothing was tuned to agree '
+         f'with the paper. Wall time of the invocation that wrote this file: {wall:.0f} s '
+         f'(per-run wall times below).{ld}', '',
+         f'Every run uses one solver block, whatever its scenario file says ({_block(SOLVER)}), '
+         f'and has a companion that differs only in resolution ({_block(COMPANION)}; the same '
+         '0.01 s samples). Every "+-" below is the change of a figure from a run to its '
+         'companion: an uncertainty from one pair of runs, so an estimate of its order, not a '
+         'bound.', '']
     if notes:
         L += [notes, '']
-    L += run_conditions(hs)
+    L += run_conditions({**hs, **{k + ' (companion)': h for k, h in (alt or {}).items()}})
     L += ['Attitude after latch is compared by the 20-24 s mean and oscillation amplitude '
           '(half peak-to-peak): undamped flexible panels keep ringing and the latches chatter. '
-          '"rel. yaw increment" is the yaw of a run minus that of the ideal-joint reference, '
-          'at the end of the common span. Peak contact force is the largest normal force of '
-          'any step (not only the 0.01 s samples); the figures show sampled values. '
-          'With clearance joints, the peak forces and the yaw increments of a few 1e-5 rad '
-          'depend on the sequence of individual impacts, which changes with the solver '
-          'settings (docs/results/clearance_convergence.md, '
-          'flexible_latch_peak_sensitivity.md): a verdict resting on their order (C3, C4) '
-          'can change when the step control does; latch times and the 20-24 s means do '
-          'not move at that scale.', '']
+          'The "20-24 s mean yaw increment" is that of a run minus that of the ideal-joint '
+          'reference of its study. Peak contact force is the largest normal force of any step '
+          '(not only the 0.01 s samples); the figures show sampled values. With clearance joints '
+          'the peak forces depend on the sequence of individual impacts and move by tens of '
+          'per cent with the resolution (their +-): no verdict rests on their order unless the '
+          'margin is there. The dominant CCL-torque frequency is the arg-max of the Hann-windowed '
+          'spectrum from the later latch time to the end; its bin width (1 / that span) is '
+          'given with it.', '']
     for n in names:
         st = STUDIES[n]
         L += [f'## {st.title} ({st.figures}) - `{n}`', '']
         if st.notes:
             L += [st.notes, '']
-        L += study_table(st, hs) + ['']
+        L += study_table(st, hs, alt) + ['']
         for p in figs.get(n, []):
             L.append(f'![{Path(p).stem}]({Path(p).name})')
         L.append('')
     L += paper_numbers(hs)
-    L += ["## The paper's conclusions (Secs. 7-8), checked", '']
+    L += ["## The paper's conclusions (Secs. 7-8), checked", '', EVIDENCE, '']
+    after = {}
     for (cid, text), fn in zip(CONCLUSIONS, VERDICTS):
         try:
-            v, why = fn(hs)
+            v, why = fn(hs, alt)
         except Exception as exc:            # missing runs of a partial study: say so
             v, why = 'not evaluated', f'needed runs missing ({exc!r})'
+        after[cid] = v
         L += [f'- **{cid}. {text}** Verdict: **{v}**. {why}']
     L.append('')
-    path = out / 'results.md'
+    L += verdict_changes(before, after)
     path.write_text('\n'.join(L) + '\n')
     return path

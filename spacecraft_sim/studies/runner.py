@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from spacecraft_sim.studies.catalog import CHANNELS, DURATION, SAMPLE, Run, study_runs
+from spacecraft_sim.studies.catalog import CHANNELS, DURATION, SAMPLE, Run, is_companion, study_runs
 
 # ---------------------------------------------------------------------------------------
 # One run (in a worker process)
@@ -72,7 +72,7 @@ def simulate_run(run: Run, duration: float, slot: int | None = None,
         old_handler = signal.signal(signal.SIGALRM, _on_alarm)
         signal.setitimer(signal.ITIMER_REAL, max(budget, 1e-3))
     try:
-        cfg = load_config(scenario_path(run.config), dict(run.overrides))
+        cfg = load_config(scenario_path(run.config), run.settings())
         sim = Simulation(cfg)
         rows.append(history_row(sim.outputs()))
         n = int(math.floor(duration / sample + 1e-9))
@@ -142,8 +142,9 @@ def budget_for(key: str, budget: float | None, rules=()) -> float | None:
 
 def run_studies(names, out: Path, duration: float = DURATION, workers: int = 2,
                 reuse: bool = False, progress=True, stream=None, budget: float | None = None,
-                budget_rules=()) -> RunnerResult:
-    """Simulate every distinct run of the named studies in a pool of ``workers``.
+                budget_rules=(), companions: bool = True) -> RunnerResult:
+    """Simulate every distinct run of the named studies (with ``companions``, each run's
+    companion too: ``catalog.companion``) in a pool of ``workers``.
 
     Histories go to ``out/data/<key>.npz``. With ``reuse``, a saved history of the same
     duration and without error (complete, or truncated by its wall budget: results.md says
@@ -152,9 +153,11 @@ def run_studies(names, out: Path, duration: float = DURATION, workers: int = 2,
 
     from spacecraft_sim.progress import Progress
     out = Path(out)
-    runs = study_runs(names)
-    # ideal-joint runs first (fast), then rigid before flexible, longer budgets first
-    runs.sort(key=lambda r: ('clearance' in repr(r.overrides) or 'clearance' in r.config,
+    runs = study_runs(names, companions)
+    # the runs before their companions; ideal-joint runs first (fast), then rigid before
+    # flexible, longer budgets first
+    runs.sort(key=lambda r: (is_companion(r.key),
+                             'clearance' in repr(r.overrides) or 'clearance' in r.config,
                              'flexible' in r.config,
                              -(budget_for(r.key, budget, budget_rules) or math.inf)))
     res = RunnerResult()
@@ -203,10 +206,10 @@ def run_studies(names, out: Path, duration: float = DURATION, workers: int = 2,
     return res
 
 
-def load_saved(names, out: Path) -> dict:
+def load_saved(names, out: Path, companions: bool = True) -> dict:
     """Histories saved by an earlier run of the named studies (missing runs are skipped)."""
     hs = {}
-    for r in study_runs(names):
+    for r in study_runs(names, companions):
         p = Path(out) / 'data' / f'{r.key}.npz'
         if p.exists():
             hs[r.key] = load_history(p)

@@ -1,20 +1,23 @@
 """The paper's conclusions C1-C6 (Secs. 7-8), each checked against the study histories.
 
-Every ``verdict_cN(hs)`` returns (verdict, evidence text) from the histories by run key:
-'reproduced', 'partly reproduced', 'not reproduced', or 'not evaluated' where the evidence
-needs a span a run did not reach (a wall budget or a solver error) rather than a guess.
-Nothing here tunes any model parameter.
+Every ``verdict_cN(hs, alt)`` returns (verdict, evidence text) from the histories by run key
+(``hs``) and those of their companions under the same keys (``alt``, ``catalog.companion``).
+A conclusion is split into claims; each claim is a margin (positive when the claim holds)
+with its uncertainty (``metrics.measure``), and holds or fails only beyond twice that
+uncertainty, else it is 'not resolved' (``metrics.claim``). The verdict combines the claims
+(``metrics.combine``): 'reproduced', 'partly reproduced', 'not reproduced', 'not resolved',
+or 'not evaluated' where a run did not reach the span a claim needs (a wall budget or a
+solver error). The claims are judged on the paper's configurations: the clearance-joint
+runs wherever the paper used clearance joints. Nothing here tunes any model parameter.
 """
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from spacecraft_sim.studies.catalog import STUDIES
-from spacecraft_sim.studies.metrics import (NAN, WINDOW, ccl_freq, f, peak_abs, post_latch_start, rel_at,
-                                            rel_end, rel_window_mean, span, spectral_centroid, usable,
-                                            win_amp, win_mean)
+from spacecraft_sim.studies.metrics import (NAN, WINDOW, Figure, claim, claim_text, combine, measure,
+                                            peak_abs, post_latch_start, rel_window_mean, span,
+                                            spectral_centroid, win_amp, win_mean, ccl_freq)
 
 CONCLUSIONS = (
     ('C1', 'Panel flexibility amplifies the hub oscillation after latch (and the CCL torque).'),
@@ -23,217 +26,199 @@ CONCLUSIONS = (
     ('C4', 'Larger clearance and stiffer contact materials increase the yaw and the impact-force peaks.'),
     ('C5', 'PD attitude control holds the attitude near zero and delays latching.'),
     ('C6', "Control lowers the vibration frequency of the CCL torque (judged on the dominant "
-           "frequency after latching; the whole-run spectrum is dominated by the deployment ramp)."),
+           "frequency after latching, on the paper's clearance-joint runs)."),
 )
 
+EVIDENCE = ('Each claim below is a margin, positive when the claim holds, +- its uncertainty: the '
+            'change of the margin when every run is replaced by its companion (step halved, Newton '
+            'tolerance / 10), at least the bin width for a spectral peak. A claim holds (fails) '
+            'when the margin is above (below) twice its uncertainty; otherwise it is not resolved.')
 
-def _need(hs, keys, t_min):
+
+def _missing(hs, keys, t_min=WINDOW[1]):
     """None if every run reached t_min, else the text saying which did not."""
     short = [f'`{k}` ({span(hs.get(k)):.2f} s)' for k in keys if span(hs.get(k)) < t_min - 1e-6]
     return None if not short else 'runs ' + ', '.join(short) + f' did not reach {t_min:g} s'
 
 
-def _common(hs, keys):
-    return min(span(hs.get(k)) for k in keys)
+def _latch(h):
+    return np.asarray(h['latch_times'], float) if h is not None else np.full(2, NAN)
 
 
-def verdict_c1(hs):
-    ri, fi, rc, fc = (hs.get(k) for k in ('rigid_ideal', 'flexible_ideal', 'rigid_clearance',
-                                          'flexible_clearance'))
-    miss = _need(hs, ['rigid_ideal', 'flexible_ideal'], WINDOW[1])
-    if miss:
-        return 'not evaluated', miss
-    ar, af = win_amp(ri), win_amp(fi)
-    cr, cf = peak_abs(ri, 'ccl_torque'), peak_abs(fi, 'ccl_torque')
-    wr, wf = win_amp(ri, 'ccl_torque'), win_amp(fi, 'ccl_torque')
-    hr, hf = win_amp(ri, 'hub_torque'), win_amp(fi, 'hub_torque')
-    hub_ok, ccl_ok = af > ar, wf > wr and cf > cr
-    text = (f'ideal joints, 20-24 s yaw oscillation amplitude: rigid {ar:.2e} rad, flexible {af:.2e} rad '
-            f'(ratio {af / ar if ar > 0 else math.inf:.3g}); hub-torque amplitude 20-24 s: rigid {hr:.3g}, '
-            f'flexible {hf:.3g} N m; CCL torque: peak abs rigid {cr:.3g}, flexible {cf:.3g} N m, '
-            f'20-24 s amplitude rigid {wr:.3g}, flexible {wf:.3g} N m.')
-    ok = hub_ok and ccl_ok
-    if not _need(hs, ['rigid_clearance', 'flexible_clearance'], WINDOW[1]):
-        text += f' Clearance joints: rigid {win_amp(rc):.2e}, flexible {win_amp(fc):.2e} rad.'
-    else:
-        text += ' (Clearance-joint pair not compared: ' + _need(
-            hs, ['rigid_clearance', 'flexible_clearance'], WINDOW[1]) + '.)'
-    v = ('reproduced' if ok else 'partly reproduced: the hub oscillation is amplified, the CCL '
-         'torque peak is not' if hub_ok else 'not reproduced')
-    return v, text
+def _judge(parts, results, name, margin, fmt='{:.2e}', unit='rad'):
+    results.append(claim(margin))
+    parts.append(claim_text(name, margin, fmt, unit))
 
 
-def verdict_c2(hs):
-    parts, verdicts = [], []
+def verdict_c1(hs, alt=None):
+    parts, res = [], []
+    for joints in ('ideal', 'clearance'):
+        r, fl = f'rigid_{joints}', f'flexible_{joints}'
+        miss = _missing(hs, [r, fl])
+        if miss:
+            parts.append(f'{joints} joints: not evaluated ({miss})')
+            continue
+        amp = {k: measure(lambda h, k=k: win_amp(h.get(k)), hs, alt) for k in (r, fl)}
+        parts.append(f'{joints} joints, 20-24 s yaw amplitude rigid {amp[r].text("{:.3g}")}, '
+                     f'flexible {amp[fl].text("{:.3g}")} rad')
+        _judge(parts, res, f'{joints}: flexible yaw amplitude larger',
+               measure(lambda h: win_amp(h.get(fl)) - win_amp(h.get(r)), hs, alt))
+        _judge(parts, res, f'{joints}: flexible 20-24 s CCL-torque amplitude larger',
+               measure(lambda h: win_amp(h.get(fl), 'ccl_torque') - win_amp(h.get(r), 'ccl_torque'),
+                       hs, alt), '{:.3g}', 'N m')
+        _judge(parts, res, f'{joints}: flexible peak |CCL torque| larger',
+               measure(lambda h: peak_abs(h.get(fl), 'ccl_torque') - peak_abs(h.get(r), 'ccl_torque'),
+                       hs, alt), '{:.3g}', 'N m')
+    return (combine(res) if res else 'not evaluated'), '; '.join(parts) + '.'
+
+
+def _yaw_excess(h, model):
+    """|20-24 s mean yaw| of the clearance model minus that of the ideal model."""
+    return abs(win_mean(h.get(f'{model}_clearance'))) - abs(win_mean(h.get(f'{model}_ideal')))
+
+
+def verdict_c2(hs, alt=None):
+    parts, res = [], []
     for model in ('rigid', 'flexible'):
         i, c = f'{model}_ideal', f'{model}_clearance'
-        hi, hc = hs.get(i), hs.get(c)
-        if not (usable(hi) and usable(hc)):
-            parts.append(f'{model}: run missing')
+        miss = _missing(hs, [i, c])
+        if miss:
+            parts.append(f'{model}: not evaluated ({miss})')
             continue
-        T = _common(hs, [i, c])
-        if T >= WINDOW[1] - 1e-6:
-            mi, mc = win_mean(hi), win_mean(hc)
-            dl = np.asarray(hc['latch_times']) - np.asarray(hi['latch_times'])
-            more, lag = abs(mc) > abs(mi), bool(np.all(dl > 0))
-            verdicts.append(more and lag)
-            parts.append(f'{model}: 20-24 s mean yaw ideal {mi:.5f}, clearance {mc:.5f} rad '
-                         f'(|clearance| {"larger" if more else "not larger"}); latch delay of the '
-                         f'clearance model {", ".join(f"{v:+.3f}" for v in dl)} s')
-        else:
-            pi, pc = peak_abs(hi, t_to=T), peak_abs(hc, t_to=T)
-            _, d = rel_end(hc, hi)
-            latched = not np.any(np.isnan(np.asarray(hc['latch_times'])))
-            parts.append(f'{model}: clearance run reached only {T:.2f} s (wall budget){"" if latched else ", before latching"}; '
-                         f'over 0-{T:.2f} s peak abs yaw ideal {pi:.3e}, clearance {pc:.3e} rad, '
-                         f'yaw increment at {T:.2f} s {d:+.3e} rad')
-    if len(verdicts) == 2:
-        v = 'reproduced' if all(verdicts) else ('partly reproduced' if any(verdicts) else 'not reproduced')
-    elif verdicts:
-        v = ('reproduced for rigid panels only; flexible not evaluated' if verdicts[0]
-             else 'not reproduced (rigid); flexible not evaluated')
-    else:
-        v = 'not evaluated'
-    return v, '; '.join(parts) + '.'
+        mi, mc = (measure(lambda h, k=k: win_mean(h.get(k)), hs, alt) for k in (i, c))
+        parts.append(f'{model}: 20-24 s mean yaw ideal {mi.text("{:.6f}")}, clearance '
+                     f'{mc.text("{:.6f}")} rad')
+        _judge(parts, res, f'{model}: |yaw| larger with clearance',
+               measure(lambda h, m=model: _yaw_excess(h, m), hs, alt))
+        _judge(parts, res, f'{model}: latching later with clearance (smaller delay of the two joints)',
+               measure(lambda h: float(np.min(_latch(h.get(c)) - _latch(h.get(i)))), hs, alt),
+               '{:.2e}', 's')
+    if len(res) == 4:
+        _judge(parts, res, 'the yaw excess larger with flexible panels than with rigid',
+               measure(lambda h: _yaw_excess(h, 'flexible') - _yaw_excess(h, 'rigid'), hs, alt))
+    return (combine(res) if res else 'not evaluated'), '; '.join(parts) + '.'
 
 
-def _increments(hs, study):
-    ref = hs.get(study.reference.key)
-    keys = [r.key for _, r in study.runs]
-    T = _common(hs, keys + [study.reference.key])
-    rows = []
-    for label, r in study.runs:
-        h = hs.get(r.key)
-        w = rel_window_mean(h, ref) if T >= WINDOW[1] - 1e-6 else NAN
-        t, d = rel_at(h, ref, T)
-        rows.append((label, w, d, t, float(np.max(np.asarray(h['peak_contact']))) if usable(h) else NAN,
-                     span(h)))
-    return T, rows
+def _increment(key, ref):
+    """The 20-24 s mean yaw increment of run ``key`` over run ``ref`` (a function of ``hs``)."""
+    return lambda h: rel_window_mean(h.get(key), h.get(ref))
 
 
-def verdict_c3(hs):
-    T, rows = _increments(hs, STUDIES['clearance_number'])
-    (l1, w1, d1, *_), (l2, w2, d2, *_), (l3, w3, d3, *_) = rows
-    use_w = not any(math.isnan(x) for x in (w1, w2, w3))
-    a, b, c = (w1, w2, w3) if use_w else (d1, d2, d3)
-    what = '20-24 s mean yaw increment over the ideal model' if use_w else f'yaw increment at {T:.2f} s (common span; runs truncated)'
-    text = (f'{what}: {l1} {a:+.3e}, {l2} {b:+.3e}, {l3} {c:+.3e} rad; '
-            f'sum of the single-clearance increments {a + b:+.3e} rad')
-    if any(math.isnan(x) for x in (a, b, c)):
-        return 'not evaluated', text + '.'
-    differs = abs(c - (a + b)) > 0.1 * max(abs(c), 1e-12)
-    largest = abs(c) >= max(abs(a), abs(b))
-    v = ('reproduced' if differs and largest else 'partly reproduced' if differs or largest
-         else 'not reproduced')
-    if not use_w:
-        v += (f' - but only at {T:.2f} s, before latching, where the increments are ~1e-5 rad; '
-              'the paper\'s comparison is over the whole response, not reached')
-    return v, text + (f'; two clearances {"differ from" if differs else "match"} the superposition, '
-                      f'and {"yaw most" if largest else "do not yaw most"}.')
+def _study_increments(hs, alt, name):
+    st = STUDIES[name]
+    keys = [r.key for _, r in st.runs]
+    miss = _missing(hs, keys + [st.reference.key])
+    inc = [(label, measure(_increment(r.key, st.reference.key), hs, alt)) for label, r in st.runs]
+    return st, miss, inc
 
 
-def verdict_c4(hs):
-    out, vs, spans = [], [], []
+def verdict_c3(hs, alt=None):
+    st, miss, inc = _study_increments(hs, alt, 'clearance_number')
+    if miss:
+        return 'not evaluated', f'{miss}.'
+    (k1, k2, k3) = [_increment(r.key, st.reference.key) for _, r in st.runs]
+    parts = ['20-24 s mean yaw increment over the ideal model: '
+             + ', '.join(f'{label} {x.text("{:+.3e}")}' for label, x in inc) + ' rad']
+    res = []
+    _judge(parts, res, 'two clearances differ from the sum of the single ones, |c - (a + b)|',
+           measure(lambda h: abs(k3(h) - k1(h) - k2(h)), hs, alt))
+    _judge(parts, res, 'two clearances yaw most, |c| - max(|a|, |b|)',
+           measure(lambda h: abs(k3(h)) - max(abs(k1(h)), abs(k2(h))), hs, alt))
+    return combine(res), '; '.join(parts) + '.'
+
+
+def _peak(key):
+    """Largest contact force of run ``key`` over every step and both joints."""
+    return lambda h: float(np.max(h[key]['peak_contact'])) if h.get(key) is not None else NAN
+
+
+def verdict_c4(hs, alt=None):
+    parts, res = [], []
     for name, order in (('clearance_size', 'growing clearance'),
-                        ('material', 'growing contact stiffness K (aluminium < steel-brass < steel-steel)')):
-        st = STUDIES[name]
-        T, rows = _increments(hs, st)
+                        ('material', 'growing contact stiffness K: aluminium < steel-brass < steel-steel')):
+        st, miss, inc = _study_increments(hs, alt, name)
+        if miss:
+            parts.append(f'{name}: not evaluated ({miss})')
+            continue
+        runs = list(st.runs)
         if name == 'material':   # order by stiffness: Al-Al 3.85e10, St-Br 7.43e10, St-St 1.08e11
-            rows = [rows[2], rows[0], rows[1]]
-        use_w = not any(math.isnan(r[1]) for r in rows)
-        if not use_w:
-            spans.append(T)
-        inc = [abs(r[1] if use_w else r[2]) for r in rows]
-        pk = [r[4] for r in rows]
-        what = '|20-24 s mean yaw increment|' if use_w else f'|yaw increment at {T:.2f} s| (runs truncated)'
-        yaw_up = all(np.diff(inc) > 0) if not any(map(math.isnan, inc)) else None
-        pk_up = all(np.diff(pk) > 0) if not any(map(math.isnan, pk)) else None
-        vs.append((yaw_up, pk_up))
-        out.append(f'{name} ({order}): {what} ' + ', '.join(f'{r[0]} {v:.3e}' for r, v in zip(rows, inc))
-                   + ' rad; peak contact force (every step, each over its own span) '
-                   + ', '.join(f'{r[0]} {p:.4g} N (0-{r[5]:.2f} s)' for r, p in zip(rows, pk)))
-    yaw = [v[0] for v in vs]
-    pk = [v[1] for v in vs]
-    if all(y is None for y in yaw) and all(p is None for p in pk):
-        v = 'not evaluated'
-    elif all(y is True for y in yaw):
-        v = 'reproduced'
-    elif all(p is True for p in pk):
-        v = 'partly reproduced: impact-force peaks follow the trend; yaw increments do not (or are not measurable)'
-    elif any(p is True for p in pk) or any(y is True for y in yaw):
-        v = 'partly reproduced'
-    else:
-        v = 'not reproduced'
-    if spans and v != 'not evaluated':
-        v += (f' - but only over the first {min(spans):.2f} s of deployment, where the effects are '
-              'tiny and impact peaks compare unequal spans; the paper\'s effect is after latching, not reached')
-    return v, '; '.join(out) + '.'
+            runs, inc = [runs[i] for i in (2, 0, 1)], [inc[i] for i in (2, 0, 1)]
+        ks = [_increment(r.key, st.reference.key) for _, r in runs]
+        pk = [(label, measure(_peak(r.key), hs, alt)) for label, r in runs]
+        parts.append(f'{name} ({order}): |20-24 s mean yaw increment| '
+                     + ', '.join(f'{label} {abs(x.value):.3e} +- {x.u:.1e}' for label, x in inc)
+                     + ' rad; peak contact force (every step) '
+                     + ', '.join(f'{label} {x.text("{:.4g}")}' for label, x in pk) + ' N')
+        for j in (0, 1):
+            a, b = runs[j][0], runs[j + 1][0]
+            _judge(parts, res, f'{name}: |yaw increment| {b} > {a}',
+                   measure(lambda h, j=j: abs(ks[j + 1](h)) - abs(ks[j](h)), hs, alt))
+        for j in (0, 1):
+            a, b = runs[j][0], runs[j + 1][0]
+            _judge(parts, res, f'{name}: peak force {b} > {a}',
+                   measure(lambda h, j=j: _peak(runs[j + 1][1].key)(h) - _peak(runs[j][1].key)(h),
+                           hs, alt), '{:.3g}', 'N')
+    return (combine(res) if res else 'not evaluated'), '; '.join(parts) + '.'
 
 
-def _control_pair(hs, off, on):
-    a, b = hs.get(off), hs.get(on)
-    if not (usable(a) and usable(b)):
-        return None
-    T = _common(hs, [off, on])
-    full = T >= WINDOW[1] - 1e-6
-    ya, yb = peak_abs(a, t_to=T), peak_abs(b, t_to=T)
-    la, lb = np.asarray(a['latch_times']), np.asarray(b['latch_times'])
-    return dict(T=T, full=full, ya=ya, yb=yb, la=la, lb=lb, fa=ccl_freq(a), fb=ccl_freq(b),
-                ma=win_mean(a), mb=win_mean(b))
+CONTROL_PAIRS = (('rigid, clearance', 'rigid_clearance', 'rigid_clearance_pd'),
+                 ('flexible, clearance', 'flexible_clearance', 'flexible_clearance_pd'))
+IDEAL_PAIRS = (('rigid, ideal', 'rigid_ideal', 'rigid_ideal_pd'),
+               ('flexible, ideal', 'flexible_ideal', 'flexible_ideal_pd'))
 
 
-def verdict_c5(hs):
-    parts, ok = [], []
-    for name, off, on in (('rigid, clearance', 'rigid_clearance', 'rigid_clearance_pd'),
-                          ('flexible, clearance', 'flexible_clearance', 'flexible_clearance_pd'),
-                          ('rigid, ideal', 'rigid_ideal', 'rigid_ideal_pd'),
-                          ('flexible, ideal', 'flexible_ideal', 'flexible_ideal_pd')):
-        p = _control_pair(hs, off, on)
-        if p is None:
-            parts.append(f'{name}: missing')
+def verdict_c5(hs, alt=None):
+    parts, res = [], []
+    for name, off, on in CONTROL_PAIRS + IDEAL_PAIRS:
+        judged = (name, off, on) in CONTROL_PAIRS
+        miss = _missing(hs, [off, on])
+        if miss:
+            parts.append(f'{name}: not evaluated ({miss})')
             continue
-        held = p['yb'] < 0.5 * p['ya']
-        latched = not (np.any(np.isnan(p['la'])) or np.any(np.isnan(p['lb'])))
-        delay = p['lb'] - p['la'] if latched else None
-        if latched:
-            ok.append(held and bool(np.all(delay > 0)))
-        d = ', '.join(f'{v:+.4f}' for v in delay) + ' s' if latched else 'not evaluated (not latched within the span)'
-        parts.append(f"{name} (0-{p['T']:.2f} s): peak abs yaw without {p['ya']:.3e}, with PD {p['yb']:.3e} rad; "
-                     f"latch delay due to PD {d}")
-    v = ('reproduced' if ok and all(ok) else 'partly reproduced' if any(ok)
-         else 'not reproduced' if ok else 'not evaluated')
-    if ok:
-        v += f' ({len(ok)} of 4 pairs latched within their span)'
-    return v, '; '.join(parts) + '.'
-
-
-def verdict_c6(hs):
-    parts, ok = [], []
-    for name, off, on in (('flexible, clearance', 'flexible_clearance', 'flexible_clearance_pd'),
-                          ('flexible, ideal', 'flexible_ideal', 'flexible_ideal_pd'),
-                          ('rigid, ideal', 'rigid_ideal', 'rigid_ideal_pd')):
-        p = _control_pair(hs, off, on)
-        if p is None:
-            continue
-        a, b = hs.get(off), hs.get(on)
-        if p['full']:
-            pa, pb = ccl_freq(a, True), ccl_freq(b, True)
-            ta, tb = post_latch_start(a), post_latch_start(b)
-            ca = spectral_centroid(a['t'], a['ccl_torque'], ta) if ta is not None else NAN
-            cb = spectral_centroid(b['t'], b['ccl_torque'], tb) if tb is not None else NAN
-            if not (math.isnan(pa) or math.isnan(pb)):
-                ok.append(pb < pa)
-            parts.append(f"{name}: dominant CCL frequency whole run without {p['fa']:.3f}, with PD "
-                         f"{p['fb']:.3f} Hz; post-latch without {f(pa, '{:.3f}')}, with PD {f(pb, '{:.3f}')} Hz "
-                         f"(spectral centroid 0.05-3 Hz post-latch: without {f(ca, '{:.3f}')}, with PD {f(cb, '{:.3f}')} Hz)"
-                         + ('' if math.isnan(pa) or math.isnan(pb) else
-                            f" - lowered by PD: {'yes' if pb < pa else 'no'}"))
+        ya, yb = (measure(lambda h, k=k: peak_abs(h.get(k)), hs, alt) for k in (off, on))
+        held = measure(lambda h: 0.5 * peak_abs(h.get(off)) - peak_abs(h.get(on)), hs, alt)
+        delay = measure(lambda h: float(np.min(_latch(h.get(on)) - _latch(h.get(off)))), hs, alt)
+        parts.append(f"{name}{'' if judged else ' (an addition to the paper, not judged)'}: "
+                     f"peak |yaw| without {ya.text('{:.4e}')}, with PD {yb.text('{:.4e}')} rad")
+        if judged:
+            _judge(parts, res, f'{name}: PD halves the peak |yaw| at least', held)
+            _judge(parts, res, f'{name}: PD delays both latches (smaller delay)', delay, '{:.3g}', 's')
         else:
-            parts.append(f"{name}: not evaluated (span {p['T']:.2f} s; over it without "
-                         f"{p['fa']:.3f}, with PD {p['fb']:.3f} Hz, resolution ~{1 / max(p['T'], 1e-9):.2f} Hz)")
-    v = ('reproduced' if ok and all(ok) else 'partly reproduced' if any(ok)
-         else 'not reproduced' if ok else 'not evaluated')
-    return v, '; '.join(parts) + '.'
+            parts.append(f'latch delay due to PD {delay.text("{:.3g}")} s')
+    return (combine(res) if res else 'not evaluated'), '; '.join(parts) + '.'
+
+
+def post_latch_frequency(h) -> tuple:
+    """(dominant CCL-torque frequency after both latches, bin width 1 / span) in Hz."""
+    t0 = post_latch_start(h) if h is not None else None
+    if t0 is None or span(h) - t0 < 2.0:
+        return NAN, NAN
+    return ccl_freq(h, True), 1.0 / (span(h) - t0)
+
+
+def verdict_c6(hs, alt=None):
+    parts, res = [], []
+    for name, off, on in CONTROL_PAIRS:
+        miss = _missing(hs, [off, on])
+        if miss:
+            parts.append(f'{name}: not evaluated ({miss})')
+            continue
+        (fa, da), (fb, db) = post_latch_frequency(hs[off]), post_latch_frequency(hs[on])
+        df = max(da, db)
+        pf = {k: measure(lambda h, k=k: post_latch_frequency(h.get(k))[0], hs, alt, floor=df)
+              for k in (off, on)}
+        cen = {k: measure(lambda h, k=k: spectral_centroid(h[k]['t'], h[k]['ccl_torque'],
+                                                        post_latch_start(h[k]))
+                          if post_latch_start(h.get(k)) is not None else NAN, hs, alt)
+               for k in (off, on)}
+        parts.append(f"{name}: dominant CCL-torque frequency after latching (bin width {df:.3f} Hz) "
+                     f"without {pf[off].text('{:.3f}')}, with PD {pf[on].text('{:.3f}')} Hz; "
+                     f"spectral centroid 0.05-3 Hz after latching without {cen[off].text('{:.3f}')}, "
+                     f"with PD {cen[on].text('{:.3f}')} Hz")
+        margin = measure(lambda h: post_latch_frequency(h.get(off))[0] - post_latch_frequency(h.get(on))[0],
+                         hs, alt, floor=df)
+        _judge(parts, res, f'{name}: PD lowers the dominant frequency', margin, '{:.3f}', 'Hz')
+    return (combine(res) if res else 'not evaluated'), '; '.join(parts) + '.'
 
 
 VERDICTS = (verdict_c1, verdict_c2, verdict_c3, verdict_c4, verdict_c5, verdict_c6)

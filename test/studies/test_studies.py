@@ -27,7 +27,8 @@ def study_dir(tmp_path_factory):
 
 def test_every_run_simulated_and_finite(study_dir):
     hs = runner.load_saved(list(catalog.STUDIES), study_dir)
-    keys = {r.key for r in catalog.study_runs(list(catalog.STUDIES))}
+    keys = {r.key for r in catalog.study_runs(list(catalog.STUDIES), companions=True)}
+    assert len(keys) == 2 * len(catalog.study_runs(list(catalog.STUDIES)))
     assert set(hs) == keys
     for k, h in hs.items():
         assert h['error'] == '', (k, h['error'])
@@ -39,12 +40,43 @@ def test_every_run_simulated_and_finite(study_dir):
         assert np.all(np.isfinite(h['peak_contact'])) and h['wall'] > 0
 
 
+def cfg(run):
+    from spacecraft_sim.config import load_config
+    return load_config(scenario_path(run.config), run.settings())
+
+
+def _solver_block(c) -> dict:
+    return {k: v for k, v in c.items() if k == 'dt' or k.startswith('solver.')}
+
+
+@pytest.mark.parametrize('name', list(catalog.STUDIES))
+def test_every_run_of_a_study_has_one_solver_block(name):
+    """The runs a study compares (its reference included) differ only in the model: their
+    resolved dt and solver.* keys are identical; so are those of their companions, which
+    differ from the runs' in dt, the error tolerance and the Newton tolerance only."""
+    st = catalog.STUDIES[name]
+    runs = [r for _, r in st.runs] + ([st.reference] if st.reference else [])
+    blocks = [_solver_block(cfg(r)) for r in runs]
+    assert all(b == blocks[0] for b in blocks), [(r.key, b) for r, b in zip(runs, blocks)]
+    halves = [_solver_block(cfg(catalog.companion(r))) for r in runs]
+    assert all(b == halves[0] for b in halves)
+    changed = {k for k in blocks[0] if blocks[0][k] != halves[0][k]}
+    assert changed == {'dt', 'solver.error_tolerance', 'solver.tolerance'}
+    assert halves[0]['dt'] == blocks[0]['dt'] / 2
+    assert halves[0]['solver.error_tolerance'] == pytest.approx(blocks[0]['solver.error_tolerance'] / 8)
+    assert halves[0]['solver.tolerance'] == pytest.approx(blocks[0]['solver.tolerance'] / 10)
+
+
+def test_the_catalog_block_overrides_the_scenario_files():
+    """config/flexible_clearance.yaml ships modified Newton: the studies' run of it does not."""
+    from spacecraft_sim.config import load_config
+    shipped = load_config(scenario_path('flexible_clearance'))
+    assert shipped['solver.jacobian_reuse'] != 0
+    assert cfg(catalog.FLEX_CLEARANCE)['solver.jacobian_reuse'] == 0
+
+
 def test_runs_match_the_spec_scenarios():
     """The Scenarios table of shared/model-spec.md, as configured."""
-    from spacecraft_sim.config import load_config
-
-    def cfg(run):
-        return load_config(scenario_path(run.config), dict(run.overrides))
     num = [cfg(r) for _, r in catalog.STUDIES['clearance_number'].runs]
     assert [(c['joint_1.model'], c['joint_2.model']) for c in num] == [
         ('ideal', 'clearance'), ('clearance', 'ideal'), ('clearance', 'clearance')]
