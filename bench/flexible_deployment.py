@@ -1,11 +1,11 @@
-"""Issue 3's deployment figures for the flexible model (prints a report, writes
+"""Deployment figures of the flexible model (prints a report, writes
 docs/results/flexible_deployment.md and a PNG):
 
 * flexible_ideal 24 s with 2, 4, 6, 12 elements per panel: latch times, theta_1, theta_2 and
   yaw at 24 s and their 20-24 s means (mesh convergence);
 * rigid vs flexible (6 elements) before the first latch: largest differences;
 * after latching: dominant frequency of the hub yaw (14-24 s) against the elastic modes of
-  the deployed, latched spacecraft (``modal.py``) and the clamped-free Euler-Bernoulli beam.
+  the deployed, latched spacecraft (``spacecraft_sim/model/modal.py``) and the clamped-free Euler-Bernoulli beam.
 
 Run: .venv/bin/python bench/flexible_deployment.py [--duration 24]
 """
@@ -55,12 +55,19 @@ def main(argv=None) -> int:
     jobs = [('config/rigid_ideal.yaml', {}, args.duration)] + \
         [('config/flexible_ideal.yaml', {'panels.elements': n}, args.duration) for n in meshes]
     t0 = time.perf_counter()
+    load0 = os.getloadavg()[0]
     with ProcessPoolExecutor(2) as pool:
         res = list(pool.map(history, jobs))
-    print(f'{len(jobs)} runs in {time.perf_counter() - t0:.1f} s wall (2 processes)')
+    wall = time.perf_counter() - t0
+    load1 = os.getloadavg()[0]
+    print(f'{len(jobs)} runs in {wall:.1f} s wall (2 processes)')
     rigid, flex = res[0], dict(zip(meshes, res[1:]))
     lines = ['# Flexible panels: deployment, mesh convergence, vibration after latching', '',
-             f'Command: `.venv/bin/python bench/flexible_deployment.py --duration {args.duration:g}`', '',
+             f'Command: `.venv/bin/python bench/flexible_deployment.py --duration {args.duration:g}` '
+             f'({time.strftime("%Y-%m-%d %H:%M")}; {len(jobs)} runs in {wall:.0f} s wall, two '
+             f'processes; load average {load0:.1f} at the start, {load1:.1f} at the end on '
+             f'{os.cpu_count()} cores, so the wall times are those of a shared machine). Every run '
+             'as its scenario file ships it (full Newton, Newton tolerance 1e-10, dt 2e-4 s).', '',
              '| model | latch 1 (s) | latch 2 (s) | theta_1(24) | theta_2(24) | yaw(24) (rad) '
              '| mean yaw 20-24 (rad) | wall (s) |', '|---|---|---|---|---|---|---|---|']
     late = rigid['rows'][:, 0] >= args.duration - 4.0

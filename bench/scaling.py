@@ -1,4 +1,4 @@
-"""Scaling table (issue 7): cost per simulated second against model size.
+"""Scaling table: cost per simulated second against model size.
 
     .venv/bin/python bench/scaling.py [--span 0.5] [--reuse 50]
 

@@ -122,7 +122,8 @@ def contact_forces(runs, path, title='Contact (impact) force at the clearance jo
 
 
 def fft_plot(runs, path, channel='ccl_torque', title='Spectrum of the CCL torque', f_max=3.0):
-    """Left: the whole run (dominated by the deployment transient); right: after both latches."""
+    """Left: the whole run (dominated by the deployment transient); right: after both latches,
+    with the dominant frequency and the bin width (1 / span) of each run."""
     fig, axs = plt.subplots(1, 2, figsize=(12, 4))
     for i, (label, h) in enumerate(runs):
         if not _ok(h):
@@ -134,9 +135,12 @@ def fft_plot(runs, path, channel='ccl_torque', title='Spectrum of the CCL torque
             fr, a = spectrum(h['t'], h[channel], t_from=t0)
             if len(fr):
                 m = fr <= f_max
-                fd = dominant_frequency(h['t'], h[channel], t_from=t0)
+                span = f'{t0:.1f}-{h["t"][-1]:.1f} s'
+                if t0 > 0.0:      # the whole-run peak is the deployment ramp: not labelled
+                    fd = dominant_frequency(h['t'], h[channel], t_from=t0)
+                    span = f'peak {fd:.3f} Hz, bin {1.0 / (h["t"][-1] - t0):.3f} Hz, ' + span
                 ax.plot(fr[m], a[m], linestyle=STYLES[i % len(STYLES)], lw=1.0,
-                        label=f'{label} (peak {fd:.3f} Hz, {t0:.1f}-{h["t"][-1]:.1f} s)')
+                        label=f'{label} ({span})')
     for ax, what in zip(axs, ('whole run', 'after latching')):
         ax.set_xlabel('Frequency (Hz)')
         ax.set_ylabel('Amplitude (N m)')

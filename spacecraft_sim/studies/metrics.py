@@ -158,7 +158,7 @@ class Figure:
     alt: float = NAN      # from the companions
 
     def text(self, fmt='{:.3g}', unit='') -> str:
-        u = '' if math.isnan(self.u) else ' +- ' + fmt.format(self.u)
+        u = '' if math.isnan(self.u) else f' +- {self.u:.2g}'
         return f(self.value, fmt) + u + (f' {unit}' if unit else '')
 
 
@@ -190,15 +190,16 @@ def claim_text(name: str, margin: Figure, fmt='{:.2e}', unit='') -> str:
 
 def combine(results) -> str:
     """One verdict from the claims' results: 'reproduced' if every claim holds, 'not
-    reproduced' if every claim fails, 'not resolved' if none is decided, else 'partly
-    reproduced'; the counts follow when the claims are not unanimous."""
+    resolved' if none is decided, 'partly reproduced' if some hold and some fail, 'not
+    reproduced' if some fail and none holds, 'reproduced where resolved' if some hold and
+    none fails; with the counts when the claims are not unanimous."""
     results = list(results)
-    n = {r: results.count(r) for r in (HOLDS, FAILS, UNRESOLVED)}
-    if not results or n[UNRESOLVED] == len(results):
+    h, x, n = (results.count(r) for r in (HOLDS, FAILS, UNRESOLVED))
+    if not results or n == len(results):
         return 'not resolved'
-    if n[HOLDS] == len(results):
+    if h == len(results):
         return 'reproduced'
-    if n[FAILS] == len(results):
+    if x == len(results):
         return 'not reproduced'
-    return (f"partly reproduced ({n[HOLDS]} of {len(results)} claims hold, {n[FAILS]} fail, "
-            f"{n[UNRESOLVED]} not resolved)")
+    v = 'partly reproduced' if h and x else 'not reproduced' if x else 'reproduced where resolved'
+    return f'{v} ({h} of {len(results)} claims hold, {x} fail, {n} not resolved)'

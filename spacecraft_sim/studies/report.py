@@ -37,10 +37,10 @@ def _status(h):
 
 
 def _pm(v, a, fmt) -> str:
-    """'v +- |v - a|' (the companion's spread), or 'v' without a companion."""
+    """'v +- |v - a|' (the change to the companion), or 'v' without a companion."""
     if math.isnan(v):
         return 'n/a'
-    return fmt.format(v) + ('' if math.isnan(a) else ' +- ' + fmt.format(abs(v - a)))
+    return fmt.format(v) + ('' if math.isnan(a) else f' +- {abs(v - a):.2g}')
 
 
 def _latch_pm(h, g) -> str:

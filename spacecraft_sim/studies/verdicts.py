@@ -146,7 +146,7 @@ def verdict_c4(hs, alt=None):
         ks = [_increment(r.key, st.reference.key) for _, r in runs]
         pk = [(label, measure(_peak(r.key), hs, alt)) for label, r in runs]
         parts.append(f'{name} ({order}): |20-24 s mean yaw increment| '
-                     + ', '.join(f'{label} {abs(x.value):.3e} +- {x.u:.1e}' for label, x in inc)
+                     + ', '.join(f'{label} {abs(x.value):.3e} +- {x.u:.2g}' for label, x in inc)
                      + ' rad; peak contact force (every step) '
                      + ', '.join(f'{label} {x.text("{:.4g}")}' for label, x in pk) + ' N')
         for j in (0, 1):
