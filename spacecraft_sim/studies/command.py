@@ -3,11 +3,15 @@
 Simulates the runs (:mod:`~spacecraft_sim.studies.runner`), then draws the figures
 (:mod:`~spacecraft_sim.studies.figures`) and writes ``results.md``
 (:mod:`~spacecraft_sim.studies.report`) in ``--out`` (relative to the working directory).
+A simulating invocation records its command line, wall time and machine load in
+``<out>/data/invocation.json``; ``--from-saved`` redraws from the histories and states them.
 """
 from __future__ import annotations
 
+import json
 import os
 import sys
+import time
 from pathlib import Path
 
 from spacecraft_sim.errors import ConfigError
@@ -62,13 +66,23 @@ def cmd_study(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     companions = not args.no_companions
-    load0 = os.getloadavg()[0]
+    manifest = out / 'data' / 'invocation.json'
     if args.from_saved:
-        both, wall = load_saved(names, out, companions), 0.0
+        both = load_saved(names, out, companions)
+        run = json.loads(manifest.read_text()) if manifest.exists() else {}
+        command, wall, load = run.get('command', ''), run.get('wall', 0.0), tuple(run.get('load', ()))
+        note = (f'Figures and this file redrawn from the saved histories by `{command_line(args)}`'
+                f"{' (' + run['date'] + ' simulation)' if 'date' in run else ''}.")
+        args.note = note + (' ' + args.note if args.note else '')
     else:
+        load0 = os.getloadavg()[0]
         res = run_studies(names, out, args.duration, args.workers, args.reuse,
                           budget=args.budget, budget_rules=rules, companions=companions)
         both, wall = res.histories, res.wall
+        command, load = command_line(args), (load0, os.getloadavg()[0])
+        manifest.parent.mkdir(parents=True, exist_ok=True)
+        manifest.write_text(json.dumps({'command': command, 'wall': wall, 'load': load,
+                                        'date': time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}))
     hs = {k: h for k, h in both.items() if not is_companion(k)}
     alt = {base_key(k): h for k, h in both.items() if is_companion(k)} if companions else None
     from spacecraft_sim.studies.figures import draw_study     # matplotlib: only once there is something to draw
@@ -81,8 +95,7 @@ def cmd_study(args) -> int:
             print(f'warning: figures of {n} failed: {exc!r}', file=sys.stderr)
             figs[n] = []
     path = write_report(names, hs, out, figs, wall=wall, notes=args.note, alt=alt,
-                        command=command_line(args),
-                        load=(load0, os.getloadavg()[0]))
+                        command=command, load=load)
     print(f'wrote {path} and {sum(len(v) for v in figs.values())} figures in {out}; '
           f'study wall {wall:.1f} s')
     return 0

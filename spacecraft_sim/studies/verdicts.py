@@ -9,8 +9,19 @@ uncertainty, else it is 'not resolved' (``metrics.claim``). The verdict combines
 or 'not evaluated' where a run did not reach the span a claim needs (a wall budget or a
 solver error). The claims are judged on the paper's configurations: the clearance-joint
 runs wherever the paper used clearance joints. Nothing here tunes any model parameter.
+
+Where the reference ensemble of a clearance-joint case is committed
+(``docs/reference/<case>.json``, ``make reference``: runs at the companion's resolution that
+differ only at the round-off level), the standard deviation of its members is a floor of
+the uncertainty of the figures it covers (:func:`ensemble_std`): the latch times, the 20-24 s
+mean yaw and yaw amplitude.
 """
 from __future__ import annotations
+
+import functools
+import json
+import math
+from pathlib import Path
 
 import numpy as np
 
@@ -31,8 +42,42 @@ CONCLUSIONS = (
 
 EVIDENCE = ('Each claim below is a margin, positive when the claim holds, +- its uncertainty: the '
             'change of the margin when every run is replaced by its companion (step halved, Newton '
-            'tolerance / 10), at least the bin width for a spectral peak. A claim holds (fails) '
+            'tolerance / 10), at least the bin width for a spectral peak and, for the figures of '
+            'the clearance-joint cases that the reference ensemble covers (docs/reference/, when '
+            'committed), at least its members\' standard deviation. A claim holds (fails) '
             'when the margin is above (below) twice its uncertainty; otherwise it is not resolved.')
+
+
+REFERENCE_DIR = Path(__file__).resolve().parents[2] / 'docs' / 'reference'
+
+
+@functools.lru_cache(maxsize=None)
+def _ensemble(case: str):
+    p = REFERENCE_DIR / f'{case}.json'
+    return json.loads(p.read_text())['summary'] if p.exists() else None
+
+
+def ensemble_std(case: str, figure: str, joint: int | None = None) -> float:
+    """Standard deviation over the reference ensemble of ``case`` of a summary figure
+    ('latch_times' per joint, 'yaw_mean_20_24', 'yaw_amp_20_24'); 0 if not committed."""
+    s = _ensemble(case)
+    if s is None or figure not in s:
+        return 0.0
+    v = s[figure][joint] if joint is not None else s[figure]
+    return float(v.get('std') or 0.0)
+
+
+def ensemble_cases() -> list:
+    """The cases whose reference ensemble is committed."""
+    return sorted(p.stem for p in REFERENCE_DIR.glob('*.json')) if REFERENCE_DIR.is_dir() else []
+
+
+def _floor(*stds) -> float:
+    return math.sqrt(sum(x * x for x in stds))
+
+
+def _latch_std(case: str) -> float:
+    return max(ensemble_std(case, 'latch_times', j) for j in (0, 1))
 
 
 def _missing(hs, keys, t_min=WINDOW[1]):
@@ -62,7 +107,8 @@ def verdict_c1(hs, alt=None):
         parts.append(f'{joints} joints, 20-24 s yaw amplitude rigid {amp[r].text("{:.3g}")}, '
                      f'flexible {amp[fl].text("{:.3g}")} rad')
         _judge(parts, res, f'{joints}: flexible yaw amplitude larger',
-               measure(lambda h: win_amp(h.get(fl)) - win_amp(h.get(r)), hs, alt))
+               measure(lambda h: win_amp(h.get(fl)) - win_amp(h.get(r)), hs, alt,
+                       _floor(ensemble_std(r, 'yaw_amp_20_24'), ensemble_std(fl, 'yaw_amp_20_24'))))
         _judge(parts, res, f'{joints}: flexible 20-24 s CCL-torque amplitude larger',
                measure(lambda h: win_amp(h.get(fl), 'ccl_torque') - win_amp(h.get(r), 'ccl_torque'),
                        hs, alt), '{:.3g}', 'N m')
@@ -89,13 +135,15 @@ def verdict_c2(hs, alt=None):
         parts.append(f'{model}: 20-24 s mean yaw ideal {mi.text("{:.6f}")}, clearance '
                      f'{mc.text("{:.6f}")} rad')
         _judge(parts, res, f'{model}: |yaw| larger with clearance',
-               measure(lambda h, m=model: _yaw_excess(h, m), hs, alt))
+               measure(lambda h, m=model: _yaw_excess(h, m), hs, alt, ensemble_std(c, 'yaw_mean_20_24')))
         _judge(parts, res, f'{model}: latching later with clearance (smaller delay of the two joints)',
-               measure(lambda h: float(np.min(_latch(h.get(c)) - _latch(h.get(i)))), hs, alt),
-               '{:.2e}', 's')
+               measure(lambda h: float(np.min(_latch(h.get(c)) - _latch(h.get(i)))), hs, alt,
+                       _latch_std(c)), '{:.2e}', 's')
     if len(res) == 4:
         _judge(parts, res, 'the yaw excess larger with flexible panels than with rigid',
-               measure(lambda h: _yaw_excess(h, 'flexible') - _yaw_excess(h, 'rigid'), hs, alt))
+               measure(lambda h: _yaw_excess(h, 'flexible') - _yaw_excess(h, 'rigid'), hs, alt,
+                       _floor(*(ensemble_std(f'{m}_clearance', 'yaw_mean_20_24')
+                                for m in ('rigid', 'flexible')))))
     return (combine(res) if res else 'not evaluated'), '; '.join(parts) + '.'
 
 
@@ -177,7 +225,8 @@ def verdict_c5(hs, alt=None):
             continue
         ya, yb = (measure(lambda h, k=k: peak_abs(h.get(k)), hs, alt) for k in (off, on))
         held = measure(lambda h: 0.5 * peak_abs(h.get(off)) - peak_abs(h.get(on)), hs, alt)
-        delay = measure(lambda h: float(np.min(_latch(h.get(on)) - _latch(h.get(off)))), hs, alt)
+        delay = measure(lambda h: float(np.min(_latch(h.get(on)) - _latch(h.get(off)))), hs, alt,
+                        _floor(_latch_std(off), _latch_std(on)))
         parts.append(f"{name}{'' if judged else ' (an addition to the paper, not judged)'}: "
                      f"peak |yaw| without {ya.text('{:.4e}')}, with PD {yb.text('{:.4e}')} rad")
         if judged:

@@ -112,3 +112,26 @@ def test_window_figures_of_a_sinusoid():
     mean = -0.05 + 2e-4 * (np.cos(20 * w) - np.cos(24 * w)) / (4 * w)
     assert metrics.win_mean(h) == pytest.approx(mean, abs=1e-6)      # 401 samples: end terms ~A / 401
     assert metrics.win_amp(h) == pytest.approx(2e-4, rel=1e-3)
+
+
+def test_ensemble_spread_is_a_floor(tmp_path, monkeypatch):
+    """A committed ensemble whose 20-24 s mean yaw spreads by 2e-5 rad makes a 3e-5 rad
+    margin unresolved even when the companions agree."""
+    import json
+    (tmp_path / 'rigid_clearance.json').write_text(json.dumps({'summary': {
+        'yaw_mean_20_24': {'mean': -0.058, 'std': 2e-5, 'min': -0.05803, 'max': -0.05797, 'n': 6},
+        'latch_times': [{'std': 1e-4}, {'std': 2e-4}]}}))
+    monkeypatch.setattr(verdicts, 'REFERENCE_DIR', tmp_path)
+    verdicts._ensemble.cache_clear()
+    try:
+        assert verdicts.ensemble_std('rigid_clearance', 'yaw_mean_20_24') == 2e-5
+        assert verdicts.ensemble_std('rigid_clearance', 'latch_times', 1) == 2e-4
+        assert verdicts.ensemble_std('flexible_clearance', 'yaw_mean_20_24') == 0.0
+        assert verdicts.ensemble_cases() == ['rigid_clearance']
+        hs = {'rigid_ideal': history(-0.058, latch=(10.50, 10.70)),
+              'rigid_clearance': history(-0.05803, latch=(10.51, 10.71))}
+        v, why = verdicts.verdict_c2(hs, hs)
+        assert 'rigid: |yaw| larger with clearance: not resolved' in why
+        assert 'rigid: latching later with clearance (smaller delay of the two joints): holds' in why
+    finally:
+        verdicts._ensemble.cache_clear()
