@@ -231,7 +231,7 @@ def main(argv=None) -> None:
             'for rigid_ideal also against the independent minimal-coordinate oracle',
             '(test/reference/oracle_minimal.py, DOP853 at rtol 1e-10; after latching its own yaw',
             'is reproducible to ~5e-6 rad and the 20-24 s means to ~1e-5 rad:',
-            'docs/validation/oracle_post_latch.md);
+            'docs/validation/oracle_post_latch.md);',
             'for the clearance scenarios (error-controlled steps, dt the largest) see the',
             'step-halving study bench/clearance_convergence.py -> docs/results/clearance_convergence.md.',
             'The numpy baseline is timed over a shorter span; its factors are that span\'s.', '']
