@@ -10,9 +10,11 @@ the model.
 Every run has a *companion* (:func:`companion`): the same configuration with the step
 halved (dt / 2, error tolerance / 8: the local error of the trapezoidal rule is O(h^3)) and
 the Newton tolerance divided by 10, sampled on the same grid. The spread of a figure between
-a run and its companion is that figure's uncertainty (``metrics.Figure``). Runs are identified by a key, so a run shared by several studies
-(e.g. ``flexible_clearance`` is the 0.2 mm case of the clearance-size study, the steel-brass
-case of the material study and the "off" case of the control study) is simulated once. Every
+a run and its companion is that figure's uncertainty (``metrics.Figure``).
+
+Runs are identified by a key, so a run shared by several studies (e.g.
+``flexible_clearance`` is the 0.2 mm case of the clearance-size study, the steel-brass case
+of the material study and the "off" case of the control study) is simulated once. Every
 run is sampled every ``SAMPLE`` s into a time history: a dict of arrays named by
 :data:`CHANNELS`.
 """
@@ -31,8 +33,8 @@ CHANNELS = ('t', 'x', 'y', 'yaw', 'yaw_rate', 'theta1', 'theta2', 'ccl_torque', 
 
 SOLVER = (('dt', 2e-4), ('solver.jacobian_reuse', 0), ('solver.tolerance', 1e-10),
           ('solver.error_tolerance', 1e-7))
-COMPANION = (('dt', 1e-4), ('solver.jacobian_reuse', 0), ('solver.tolerance', 1e-11),
-             ('solver.error_tolerance', 1.25e-8))
+REFINE = {'dt': 1 / 2, 'solver.error_tolerance': 1 / 8, 'solver.tolerance': 1 / 10}
+COMPANION = tuple((k, v * REFINE.get(k, 1)) for k, v in SOLVER)
 COMPANION_SUFFIX = '__half_step'
 
 
