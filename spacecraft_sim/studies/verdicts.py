@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from spacecraft_sim.studies.catalog import STUDIES
-from spacecraft_sim.studies.metrics import (NAN, WINDOW, Figure, claim, claim_text, combine, measure,
+from spacecraft_sim.studies.metrics import (NAN, WINDOW, claim, claim_text, combine, measure,
                                             peak_abs, post_latch_start, rel_window_mean, span,
                                             spectral_centroid, win_amp, win_mean, ccl_freq)
 
