@@ -1,7 +1,7 @@
 """The study pipeline at a short duration (every study, so it cannot rot) and ``plot`` on a bag.
 
-The full 24 s study is ``make studies`` (14 runs and their 14 half-step companions, about
-10 minutes on two idle cores); here every run lasts ``SHORT`` s: enough to check that every
+The full 24 s study is ``make studies`` (14 runs and their 14 half-step companions: 28 minutes
+of wall time at load 6-7 on two cores); here every run lasts ``SHORT`` s: enough to check that every
 run simulates, every figure and results.md are written, the numbers are finite and every
 conclusion of the paper has its verdict line. The solver-block tests only load configs.
 """
