@@ -5,9 +5,15 @@
 #   python -m spacecraft_sim campaign config/campaigns/paper_grid.yaml --out build/paper_grid
 #   python -m spacecraft_sim campaign-report build/paper_grid
 # bench/campaign_grid_check.py compares its rows with docs/results/results.md.
+# Every run carries the studies' one solver block (spacecraft_sim/studies/catalog.py, SOLVER).
 campaign:
   name: paper_grid
   base: flexible_clearance
+  set:
+    dt: 2.0e-4
+    solver.jacobian_reuse: 0
+    solver.tolerance: 1.0e-10
+    solver.error_tolerance: 1.0e-7
   duration: 24.0
   dispersions:
     clearance:                 # radial clearance c of both joints (R_j = 10 mm fixed)

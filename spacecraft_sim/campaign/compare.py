@@ -5,7 +5,7 @@ physics: equal resolved configurations once the solver settings (``solver.*``), 
 and the node-only keys are left out. The pair also lists the solver keys in which the two
 differ (none when the campaign reproduces the study's run exactly). :func:`printed` reads
 the latch times and 20-24 s mean yaws that ``docs/results/results.md`` prints per run key,
-with their digits, and :func:`same_digits` compares a value at those digits.
+with their digits (without the '+- uncertainty' that follows them), and :func:`same_digits` compares a value at those digits.
 """
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ def study_matches(spec, runs, names) -> tuple[list[Match], list]:
     phys = [(r, _physics(c), c) for r, c in cfgs]
     matches, missing = [], []
     for sr in study_runs(names):
-        scfg = load_config(scenario_path(sr.config), dict(sr.overrides))
+        scfg = load_config(scenario_path(sr.config), sr.settings())
         p = _physics(scfg)
         hit = next(((r, c) for r, q, c in phys if q == p), None)
         if hit is None:
@@ -65,9 +65,14 @@ def printed(results_md: str | Path) -> dict:
         m = re.search(r'\(`([^`]+)`\)', cells[0])
         if cols is None or m is None:
             continue
-        out[m.group(1)] = {'latch': [s.strip() for s in cells[cols[0]].split(',')],
-                           'mean_yaw': cells[cols[1]]}
+        out[m.group(1)] = {'latch': [_value(s) for s in cells[cols[0]].split(',')],
+                           'mean_yaw': _value(cells[cols[1]])}
     return out
+
+
+def _value(cell: str) -> str:
+    """The printed value of a cell, without its '+- uncertainty'."""
+    return cell.split('+-')[0].strip()
 
 
 def digits(text: str) -> int:

@@ -61,6 +61,7 @@ def test_the_grid_holds_the_study_runs_and_results_md_is_read():
     matches, missing = study_matches(spec, expand(spec), STUDIES)
     assert {m.study_run.key for m in matches} == EXPECTED
     assert len({m.run.hash for m in matches}) == len(EXPECTED)
+    assert all(not m.solver_diff for m in matches), [m.solver_diff for m in matches]
     assert all('flexible' not in r.key or 'ideal' in r.key for r in missing)
     shown = printed(f'{ROOT}/docs/results/results.md')
     for key in EXPECTED:
