@@ -20,8 +20,11 @@ class SolverError(SpacecraftSimError, RuntimeError):
     a bound exceeded); ``t`` is the simulated time reached."""
 
     def __init__(self, message: str, t: float):
-        super().__init__(message)
+        super().__init__(message, t)
         self.t = t
+
+    def __str__(self) -> str:
+        return str(self.args[0])
 
 
 class BagError(SpacecraftSimError):

@@ -33,7 +33,7 @@ def test_the_committed_ensemble_is_that_of_the_scenario_files(docs):
         assert doc['reference'] == ensemble.reference_overrides(scenario), \
             f'{case}: the scenario file changed since the ensemble was made: make reference'
         assert doc['overrides'] == over
-        assert len(doc['members']) == len(ensemble.MEMBERS)
+        assert [m['member'] for m in doc['members']] == list(ensemble.members(case))
         assert doc['duration'] == ensemble.DURATION
         for m in doc['members']:
             assert all(math.isfinite(t) and t < 12.0 for t in m['latch_times'])
