@@ -199,6 +199,11 @@ def markdown(docs: list[dict]) -> str:
                   f"{sorted({m['member']['solver.tolerance'] for m in doc['members']})}; "
                   f"overrides {doc['overrides'] or 'none'}.", '',
                   '| figure | mean | std | min | max |', '|---|---|---|---|---|']
+        failed = [m for m in doc['members'] if 'error' in m]
+        if failed:
+            lines[-2:-2] = [f"{s['members']} of {len(doc['members'])} members completed; "
+                            + '; '.join(f"member {m['member']} failed: {m['error']}"
+                                        for m in failed) + '.', '']
         rows = [(f'latch time {j + 1} (s)', r) for j, r in enumerate(s['latch_times'])]
         rows += [(k, s[k]) for k in SCALARS]
         for k in FIRST_STOP:

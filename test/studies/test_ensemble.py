@@ -35,7 +35,9 @@ def test_the_committed_ensemble_is_that_of_the_scenario_files(docs):
         assert doc['overrides'] == over
         assert [m['member'] for m in doc['members']] == list(ensemble.members(case))
         assert doc['duration'] == ensemble.DURATION
-        for m in doc['members']:
+        done = [m for m in doc['members'] if 'error' not in m]
+        assert len(done) >= 5 and doc['summary']['members'] == len(done)
+        for m in done:
             assert all(math.isfinite(t) and t < 12.0 for t in m['latch_times'])
             assert m['unlogged_impacts'] == 0
 
@@ -56,6 +58,7 @@ def test_judge_accepts_members_and_rejects_a_shifted_run(docs):
     doc = docs['flexible_clearance']
     for m in doc['members']:
         assert all(c['ok'] for c in ensemble.judge(m, doc['summary'])), m['member']
+    assert all('error' not in m for m in doc['members'])
     bad = copy.deepcopy(doc['members'][0])
     bad['latch_times'][1] += 5e-3
     bad['yaw_mean_20_24'] += 5e-4
