@@ -24,6 +24,13 @@ LATCH_SOON = {'joint_1.latch_angle': 0.05, 'joint_k.latch_angle': 0.08, 'joint_1
               'joint_k.spring_stiffness': 7.5}
 
 
+# The backends are compared at the error tolerance of the flexible scenarios: at
+# rigid_clearance's 1e-11 m the accept/reject decisions of the step control sit at the
+# round-off level of the error estimate, and two orders of floating-point operations take
+# different step sequences (the step counts differ by a few in 850 over 0.1 s).
+COARSE = {'solver.error_tolerance': 1e-7}
+
+
 @pytest.fixture(scope='module', autouse=True)
 def compiled():
     warm_up()
@@ -198,7 +205,7 @@ def test_clearance_runs_match_the_reference(scenario):
     sensitive to its initial state in any integrator), so the runs agree to 1e-12 only
     through the first impacts and to 1e-6 over 0.1 s, with the same steps, rejected
     steps and impact counts."""
-    out = pair(scenario, {'panels.elements': 2}, 0.1, sample=0.001)
+    out = pair(scenario, {'panels.elements': 2, **COARSE}, 0.1, sample=0.001)
     (s0, r0), (s1, r1) = out['numpy'], out['numba']
     before = r0[:, 0] <= 0.01
     assert np.max(np.abs(r0[before] - r1[before])) <= 1e-12
@@ -209,7 +216,7 @@ def test_clearance_runs_match_the_reference(scenario):
     assert all(c.n_impacts >= 1 for c in s1.model.contacts)   # every joint struck
     # peak forces: over the first impacts (0.04 s), before round-off has grown; later
     # peaks are as sensitive as the impact sequence itself
-    first = pair(scenario, {'panels.elements': 2}, 0.04, sample=0.001)
+    first = pair(scenario, {'panels.elements': 2, **COARSE}, 0.04, sample=0.001)
     (f0, _), (f1, _) = first['numpy'], first['numba']
     assert np.max(f1.peak_contact_force) > 50.0
     np.testing.assert_allclose(f0.peak_contact_force, f1.peak_contact_force, rtol=1e-8)
@@ -227,7 +234,7 @@ def test_interpreted_backend_is_the_compiled_loop(scenario, reuse):
     """solver.backend: interpreted runs the same functions uncompiled: over the first
     steps (with a hub command) the state, counters and step control agree with the
     compiled run to 1e-12."""
-    over = {'panels.elements': 1, 'solver.jacobian_reuse': reuse, 'control.mode': 'pd'}
+    over = {'panels.elements': 1, 'solver.jacobian_reuse': reuse, 'control.mode': 'pd', **COARSE}
     cfg = load_config(f'config/{scenario}.yaml', over)
     runs = []
     for backend in ('numba', 'interpreted'):
