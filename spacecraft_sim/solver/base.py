@@ -11,7 +11,9 @@ of a :class:`spacecraft_sim.model.spacecraft.SpacecraftModel`. The base holds
   ``a_pred`` = [a_(n-1), a_(n-2)], as contiguous float arrays that a method updates in
   place (assigning to one of them copies into it);
 * the counters (:data:`COUNTERS`): steps, Newton iterations, factorisations, failed tries,
-  linear solves, rejected steps; and the smallest accepted step;
+  linear solves, rejected steps, the factorisations by cause (``refresh_*``: no factors
+  kept, stale, age, latch/contact signature, step change, slow contraction, full Newton);
+  and the smallest accepted step;
 * the outputs of its run: latch times (NaN until a latch engages), the peak normal
   force of each clearance joint, the wall time spent stepping;
 * the status of the last :meth:`Integrator.advance`, a :class:`Result`.
@@ -37,7 +39,9 @@ import numpy as np
 from spacecraft_sim.solver.step_control import resolve_mode
 
 COUNTERS = ('steps', 'newton_iterations', 'factorizations', 'failed_steps', 'linear_solves',
-            'rejected_steps')
+            'rejected_steps', 'refresh_no_factors', 'refresh_stale', 'refresh_age',
+            'refresh_signature', 'refresh_step_change', 'refresh_contraction',
+            'refresh_full_newton')
 MAX_HALVINGS = 6         # a step whose Newton solve fails is halved at most this many times
 
 

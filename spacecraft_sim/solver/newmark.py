@@ -62,7 +62,7 @@ class Newmark(Integrator):
         N = self.n + self.m
         self._LU = np.zeros((N, N))
         self._piv = np.zeros(N, np.int64)
-        self._meta = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+        self._meta = np.zeros(5)
         self._ctl = np.array([o.dt, o.dt, 0.0, o.error_tolerance])
         self._detail = np.zeros(2)
         self._yaw = np.array([float(model.yaw_ref)])

@@ -48,8 +48,9 @@ and checks the state: status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (
 Arrays shared with the integrator (updated in place): ``t`` (1), ``q, v, a`` (n), ``lam``
 (m), ``ap`` (2, n), ``theta_ref`` (joints), ``yaw_ref`` (1), ``engaged`` (joints, bool),
 ``latch_times`` (joints), ``LU`` (N, N), ``piv`` (N), ``meta`` = [have factors, their age in
-steps, their h, their latch signature, unused], ``counters`` = [steps, Newton iterations,
-factorisations, failed tries, linear solves, rejected steps], ``ctl`` = [next step,
+steps, their h, their latch signature, stale (refresh at the next step)], ``counters`` =
+[steps, Newton iterations, factorisations, failed tries, linear solves, rejected steps,
+then the factorisations by cause ``R_*``], ``ctl`` = [next step,
 smallest accepted step, previous accepted step (0: none), previous error estimate],
 ``detail`` (2).
 """
@@ -69,7 +70,12 @@ from spacecraft_sim.solver.step_control import ERR_FLOOR, GROW, K_I, K_P, SAFETY
 
 OK, NEWTON_FAILED, NON_FINITE, PENETRATION, VELOCITY_VIOLATION = 0, 1, 2, 3, 4
 STEPS, ITERATIONS, FACTORIZATIONS, FAILED, SOLVES, REJECTED = range(6)
-N_COUNTERS = 6
+# factorisations by cause (each counted once, under the first cause that applies in this
+# order): no factors kept, stale, age >= reuse, latch/contact signature, step change, slow
+# contraction within a step, full Newton (reuse = 0, or the retry of a failed try)
+(R_NO_FACTORS, R_STALE, R_AGE, R_SIGNATURE, R_STEP_CHANGE, R_CONTRACTION,
+ R_FULL_NEWTON) = range(6, 13)
+N_COUNTERS = 13
 RHO_REFRESH = 0.25      # modified Newton: refresh the matrix if |dx_k| > RHO_REFRESH |dx_(k-1)|
 MAX_HALVINGS = 6        # a step that fails is halved at most this many times
 MAX_ITER_MODIFIED = 10  # modified Newton gives up after this many, then full Newton
@@ -111,15 +117,27 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
     for c in range(n_c):                 # clearance joints in contact
         if P.cl_state[c, 0] != 0.0:
             sig += 2.0 ** (2 * k_j + c)
-    refactor = True
-    if reuse > 0 and meta[0] != 0.0 and meta[1] < reuse and \
-            abs(h - meta[2]) <= H_CHANGE * h and meta[3] == sig:
-        refactor = False
+    cause = R_FULL_NEWTON
+    if reuse > 0:
+        if meta[0] == 0.0:
+            cause = R_NO_FACTORS
+        elif meta[4] != 0.0:
+            cause = R_STALE
+        elif meta[1] >= reuse:
+            cause = R_AGE
+        elif meta[3] != sig:
+            cause = R_SIGNATURE
+        elif abs(h - meta[2]) > H_CHANGE * h:
+            cause = R_STEP_CHANGE
+        else:
+            cause = -1
+    refactor = cause >= 0
     r, rp, qn, an, vn = W.r, W.rp, W.qn, W.an, W.vn
     prev = np.inf
     for it in range(1, max_iter + 1):
         if reuse == 0:
             refactor = True
+            cause = R_FULL_NEWTON
         for i in range(n):
             qn[i] = q[i] + dq[i]
             an[i] = (dq[i] - base[i]) / bh2
@@ -132,12 +150,13 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
         if refactor:
             ok = band_lu(LU, P.kl, P.ku, piv)
             counters[FACTORIZATIONS] += 1
+            counters[cause] += 1
             if not ok:
                 meta[0] = 0.0
                 counters[FAILED] += 1
                 counters[ITERATIONS] += it
                 return -it
-            meta[0], meta[1], meta[2], meta[3] = 1.0, 0.0, h, sig
+            meta[0], meta[1], meta[2], meta[3], meta[4] = 1.0, 0.0, h, sig, 0.0
             refactor = False
         for i in range(N):
             rp[P.pos[i]] = -r[i]
@@ -174,12 +193,13 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
                 lam[i] = mu[i] / bh2
             meta[1] += 1.0
             if it > ITER_STALE:
-                meta[1] = max(meta[1], float(reuse))     # stale: refactor at the next step
+                meta[4] = 1.0                            # stale: refactor at the next step
             counters[STEPS] += 1
             counters[ITERATIONS] += it
             return it
         if reuse > 0 and not fresh and nrm > RHO_REFRESH * prev:
             refactor = True
+            cause = R_CONTRACTION
         prev = nrm
     meta[0] = 0.0
     counters[FAILED] += 1
