@@ -19,6 +19,7 @@ from spacecraft_sim.config.loader import Config
 from spacecraft_sim.errors import SolverError
 from spacecraft_sim.model.spacecraft import SpacecraftModel
 from spacecraft_sim.solver.base import MAX_HALVINGS, Integrator, Options, Result, Status
+from spacecraft_sim.solver.compiled.outputs import N_SCALARS
 from spacecraft_sim.solver.newmark import Newmark
 
 
@@ -138,6 +139,40 @@ class Simulation:
         return float(np.max(np.abs(phi))) if len(phi) else 0.0
 
     def outputs(self) -> Outputs:
+        """The outputs of the current state: from the integrator's compiled kernel
+        (``output_values``) when it has one, else from the vectorised model
+        (:meth:`outputs_reference`); the two agree to round-off."""
+        s = self.solver
+        if not hasattr(s, 'output_values'):
+            return self.outputs_reference()
+        m = self.model
+        out, _, _ = s.output_values()
+        k = len(m.theta_ref)
+        o = N_SCALARS
+        theta, theta_dot, tau = out[o:o + k].copy(), out[o + k:o + 2 * k].copy(), \
+            out[o + 2 * k:o + 3 * k].copy()
+        n_j = self.cfg.n_panels
+        contact = np.zeros((n_j, 2))
+        friction = np.zeros(n_j)
+        pen = np.zeros(n_j)
+        oc = o + 3 * k
+        for c, joint in enumerate(m.contacts):
+            j = joint.joint - 1
+            contact[j] = out[oc + 4 * c:oc + 4 * c + 2]
+            friction[j], pen[j] = out[oc + 4 * c + 2], out[oc + 4 * c + 3]
+        q, v = s.q, s.v
+        yaw, yaw_rate = float(out[0]), float(out[1])
+        control, _, _ = m.hub_torque(yaw, yaw_rate)
+        return Outputs(
+            t=s.t, x=float(q[0]), y=float(q[1]), yaw=yaw, vx=float(v[0]), vy=float(v[1]),
+            yaw_rate=yaw_rate, theta=theta, theta_rate=theta_dot, joint_torque=tau,
+            ccl_torque=float(out[2]), hub_force=out[3:5].copy(), hub_torque=float(out[5]),
+            control_torque=float(control), contact_force=contact, friction_moment=friction,
+            penetration=pen, latched=m.latches.engaged.copy(),
+            latch_times=self.latch_times.copy(), energy=float(out[6]))
+
+    def outputs_reference(self) -> Outputs:
+        """The outputs computed on the vectorised model (numpy)."""
         m, s = self.model, self.solver
         q, v = s.q, s.v
         amap = m.chain.joint_angles

@@ -14,9 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from spacecraft_sim.model.laws import latch_engages, latch_torque, step
-
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)     # the ramp quadrature of potential()
+from spacecraft_sim.model.laws import latch_engages, latch_potential, latch_torque
 
 
 class Latches:
@@ -40,27 +38,10 @@ class Latches:
         return out[0], out[1], out[2]
 
     def potential(self, theta) -> float:
-        """Elastic potential of the engaged latches: V with -dV/dtheta = STEP weight times
-        the BISTOP spring term (the damping term is not conservative), zero in the free band.
-
-        Above the band (theta > theta_L - 0.01: weight 1) V = K pen^(e+1) / (e+1). Below it
-        V(theta) = int_theta^x3 w(s) K (x3 - s)^e ds: closed form down to theta_L - 0.01, the
-        STEP ramp by 8-point Gauss-Legendre (a smooth integrand there: x3 - s >= 0.009 rad),
-        constant below theta_L - 0.02 where the weight is 0."""
-        k, e = self.k, self.e
-        total = 0.0
-        for j in np.flatnonzero(self.engaged):
-            th, tl = float(theta[j]), self.angle[j]
-            x3, x4 = tl - self.gap, tl + self.gap
-            lo, hi = tl - self.ramp_start, tl - self.ramp_end
-            upper = k * max(th - x4, 0.0) ** (e + 1) / (e + 1)
-            full = k * max(x3 - max(th, hi), 0.0) ** (e + 1) / (e + 1)
-            a = min(max(th, lo), hi)                      # ramp part: int_a^hi w(s) K (x3-s)^e
-            s = 0.5 * (a + hi) + 0.5 * (hi - a) * _GL_X
-            w = np.array([step(si, lo, 0.0, hi, 1.0)[0] for si in s])
-            ramp = 0.5 * (hi - a) * np.sum(_GL_W * w * k * (x3 - s) ** e)
-            total += upper + full + ramp
-        return float(total)
+        """Elastic potential of the engaged latches (``laws.latch_potential``)."""
+        return float(sum(latch_potential(float(theta[j]), self.angle[j], self.k, self.e,
+                                         self.gap, self.ramp_start, self.ramp_end)
+                         for j in np.flatnonzero(self.engaged)))
 
     def engage(self, theta) -> np.ndarray:
         """Engage latches whose joint reached its latch angle; returns the newly engaged mask."""

@@ -126,6 +126,30 @@ def latch_torque(theta, theta_dot, theta_l, k, e, cmax, d, gap, ramp_start, ramp
     return w * b, dw * b + w * db, w * dbv
 
 
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)     # the ramp quadrature of latch_potential
+
+
+@jit
+def latch_potential(theta, theta_l, k, e, gap, ramp_start, ramp_end):
+    """Elastic potential V of an engaged latch, -dV/dtheta = the STEP weight times the
+    BISTOP spring term of :func:`latch_torque` (the damping term is not conservative), zero
+    in the free band. Above the band (theta > theta_L - ramp_end: weight 1)
+    V = K pen^(e+1) / (e+1); below it V(theta) = int_theta^x3 w(s) K (x3 - s)^e ds, in
+    closed form down to theta_L - ramp_end, the STEP ramp by 8-point Gauss-Legendre (a
+    smooth integrand there: x3 - s >= ramp_end - gap), constant below theta_L - ramp_start
+    where the weight is 0."""
+    x3, x4 = theta_l - gap, theta_l + gap
+    lo, hi = theta_l - ramp_start, theta_l - ramp_end
+    upper = k * max(theta - x4, 0.0) ** (e + 1.0) / (e + 1.0)
+    full = k * max(x3 - max(theta, hi), 0.0) ** (e + 1.0) / (e + 1.0)
+    a = min(max(theta, lo), hi)
+    ramp = 0.0
+    for i in range(len(_GL_X)):
+        s = 0.5 * (a + hi) + 0.5 * (hi - a) * _GL_X[i]
+        ramp += _GL_W[i] * step(s, lo, 0.0, hi, 1.0)[0] * k * (x3 - s) ** e
+    return upper + full + 0.5 * (hi - a) * ramp
+
+
 @jit
 def latch_engages(engaged, theta, theta_l):
     """Engagement rule (paper Eq. 5): an unlocked latch locks, for good, at the first

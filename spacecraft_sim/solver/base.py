@@ -12,7 +12,8 @@ of a :class:`spacecraft_sim.model.spacecraft.SpacecraftModel`. The base holds
   place (assigning to one of them copies into it);
 * the counters (:data:`COUNTERS`): steps, Newton iterations, factorisations, failed tries,
   linear solves, rejected steps, the factorisations by cause (``refresh_*``: no factors
-  kept, stale, age, latch/contact signature, step change, slow contraction, full Newton);
+  kept, stale, age, latch/contact signature, step change, slow contraction, full Newton),
+  the low-rank contact updates;
   and the smallest accepted step;
 * the outputs of its run: latch times (NaN until a latch engages), the peak normal
   force of each clearance joint, the wall time spent stepping;
@@ -41,7 +42,7 @@ from spacecraft_sim.solver.step_control import resolve_mode
 COUNTERS = ('steps', 'newton_iterations', 'factorizations', 'failed_steps', 'linear_solves',
             'rejected_steps', 'refresh_no_factors', 'refresh_stale', 'refresh_age',
             'refresh_signature', 'refresh_step_change', 'refresh_contraction',
-            'refresh_full_newton')
+            'refresh_full_newton', 'contact_updates')
 MAX_HALVINGS = 6         # a step whose Newton solve fails is halved at most this many times
 
 
@@ -79,7 +80,10 @@ class Options:
     (local-error control, :mod:`spacecraft_sim.solver.step_control`); jacobian_reuse:
     modified Newton keeps the factors up to this many steps (0: full Newton); ordering of
     the iteration matrix: 'rcm' (banded) or 'dense'; backend: 'numba' (compiled) or
-    'interpreted' (the same step loop, uncompiled)."""
+    'interpreted' (the same step loop, uncompiled); contact_update (modified Newton only):
+    'refactor' (the whole matrix is refreshed on a step change or a contact/latch change) or
+    'low_rank' (the structure is kept and the contact and latch-stop tangent is added exactly
+    at every step, :mod:`spacecraft_sim.solver.compiled.low_rank`)."""
 
     dt: float = 2e-4
     step_control: str = 'fixed'
@@ -94,6 +98,7 @@ class Options:
     gamma: float = 0.5
     ordering: str = 'rcm'
     backend: str = 'numba'
+    contact_update: str = 'refactor'
 
     @classmethod
     def from_config(cls, cfg, has_clearance: bool, **overrides) -> 'Options':
@@ -108,7 +113,8 @@ class Options:
                   jacobian_reuse=int(cfg['solver.jacobian_reuse']),
                   max_penetration=float(cfg['solver.max_penetration']),
                   max_velocity_violation=float(cfg['solver.max_velocity_violation']),
-                  backend=str(cfg['solver.backend']))
+                  backend=str(cfg['solver.backend']),
+                  contact_update=str(cfg['solver.contact_update']))
         kw.update(overrides)
         return cls(**kw)
 

@@ -24,13 +24,14 @@ import numpy as np
 
 from spacecraft_sim import jit
 from spacecraft_sim.solver.base import Integrator, Options
-from spacecraft_sim.solver.compiled import loop
+from spacecraft_sim.solver.compiled import loop, outputs
 from spacecraft_sim.solver.compiled.arrays import (band_ordering, build_arrays,
                                                    contacts_from_arrays, contacts_to_arrays,
                                                    matrix_pattern)
+from spacecraft_sim.solver.compiled.low_rank import fast_coordinates, make_low_rank
 
 log = logging.getLogger(__name__)
-_ENTRY_POINTS = ('advance', 'advance_controlled', 'generalized_force')
+_ENTRY_POINTS = ('advance', 'advance_controlled', 'generalized_force', 'output_values')
 
 
 def _kernels(backend: str) -> tuple[dict, bool]:
@@ -39,9 +40,10 @@ def _kernels(backend: str) -> tuple[dict, bool]:
         log.warning('solver.backend = numba: numba is not installed; running the step loop '
                     'interpreted (slow)')
         backend = 'interpreted'
+    mods = {name: outputs if name == 'output_values' else loop for name in _ENTRY_POINTS}
     if backend == 'interpreted':
-        return {name: jit.interpreted(getattr(loop, name)) for name in _ENTRY_POINTS}, True
-    return {name: getattr(loop, name) for name in _ENTRY_POINTS}, False
+        return {name: jit.interpreted(getattr(mods[name], name)) for name in _ENTRY_POINTS}, True
+    return {name: getattr(mods[name], name) for name in _ENTRY_POINTS}, False
 
 
 class Newmark(Integrator):
@@ -58,8 +60,11 @@ class Newmark(Integrator):
         pos, kl, ku = band_ordering(matrix_pattern(model, reuse == 0), o.ordering)
         self.P = build_arrays(model, pos, kl, ku, coupled=reuse == 0)._replace(
             max_pen=float(o.max_penetration), max_vv=float(o.max_velocity_violation))
-        self.W = loop.make_work(self.n, self.m, len(self.P.ang_a), self.P.dir_idx.shape[0])
         N = self.n + self.m
+        lr = None
+        if o.contact_update == 'low_rank' and reuse > 0:
+            lr = make_low_rank(N, fast_coordinates(self.P), self.P.pos)
+        self.W = loop.make_work(self.n, self.m, len(self.P.ang_a), self.P.dir_idx.shape[0], lr)
         self._LU = np.zeros((N, N))
         self._piv = np.zeros(N, np.int64)
         self._meta = np.zeros(5)
@@ -104,6 +109,26 @@ class Newmark(Integrator):
                                          float(self._yaw[0]), m.latches.engaged,
                                          float(m.hub_torque.command), self._LU, out)
         return out
+
+    def output_values(self):
+        """(out, a, lambda) of :func:`spacecraft_sim.solver.compiled.outputs.output_values` at
+        the current state (consistent accelerations and reactions; own scratch, the kept
+        factors are untouched)."""
+        m, P = self.model, self.P
+        if not hasattr(self, '_out_buf'):
+            N = self.n + self.m
+            self._out_buf = (loop.make_work(self.n, self.m, len(P.ang_a), P.dir_idx.shape[0]),
+                             np.zeros((N, N)), np.zeros(N, np.int64), np.zeros(N),
+                             np.zeros(outputs.N_SCALARS + 3 * len(P.ang_a)
+                                      + 4 * P.cl_pos.shape[0]))
+        W, J, piv, sol, out = self._out_buf
+        with self._quiet():
+            ok = self._k['output_values'](P, W, self._q, self._v, m.theta_ref,
+                                          float(self._yaw[0]), m.latches.engaged,
+                                          float(m.hub_torque.command), J, piv, sol, out)
+        if not ok:
+            raise np.linalg.LinAlgError('singular index-1 matrix or non-finite outputs')
+        return out, sol[:self.n], sol[self.n:]
 
     def _advance(self, t_target: float):
         m, o, P = self.model, self.options, self.P

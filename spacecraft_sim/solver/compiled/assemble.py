@@ -37,17 +37,24 @@ FastArrays = namedtuple('FastArrays', [
     'max_vv',                                   # solver.max_velocity_violation [m/s]
 ])
 
-Work = namedtuple('Work', ['Q', 'theta', 'gcol', 'gval', 'theta_dot', 'tau', 'dtau', 'dtau_v',
+Work = namedtuple('Work', ['Q', 'theta', 'gcol', 'gval', 'theta_dot', 'tau',
                            'wm', 'Ke', 'base', 'v_base', 'dq', 'mu', 'qn', 'an', 'vn', 'r', 'rp',
-                           'theta_new', 'cJ', 's_q', 's_v', 's_a', 's_lam', 's_ap'])
+                           'theta_new', 'cJ', 's_q', 's_v', 's_a', 's_lam', 's_ap',
+                           'lat',        # (k, 3): engaged latches' (T, dT/dtheta, dT/dtheta_dot)
+                           'lr'])        # the low-rank contact update (compiled/low_rank.py)
 
 
-def make_work(n, m, k, n_dir):
-    """Preallocated scratch arrays of the kernels (no allocation inside a step)."""
+def make_work(n, m, k, n_dir, lr=None):
+    """Preallocated scratch arrays of the kernels (no allocation inside a step); ``lr``: the
+    :func:`~spacecraft_sim.solver.compiled.low_rank.make_low_rank` workspace (default: none,
+    the matrix is refactored whole)."""
+    from spacecraft_sim.solver.compiled.low_rank import make_low_rank
     f = np.zeros
-    return Work(f(n), f(k), np.zeros((k, 8), np.int64), f((k, 8)), f(k), f(k), f((k, k)),
-                f(k), f(n_dir), f((8, 8)), f(n), f(n), f(n), f(m), f(n), f(n), f(n), f(n + m),
-                f(n + m), f(k), f((4, 10)), f(n), f(n), f(n), f(m), f((2, n)))
+    if lr is None:
+        lr = make_low_rank(n + m, np.zeros(0, np.int64), np.zeros(n + m, np.int64))
+    return Work(f(n), f(k), np.zeros((k, 8), np.int64), f((k, 8)), f(k), f(k),
+                f(n_dir), f((8, 8)), f(n), f(n), f(n), f(m), f(n), f(n), f(n), f(n + m),
+                f(n + m), f(k), f((4, 10)), f(n), f(n), f(n), f(m), f((2, n)), f((k, 3)), lr)
 
 
 _DSGN = np.array([1.0, 1.0, -1.0, -1.0])
@@ -100,7 +107,50 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
              coupling):
     """Residual r = [bh2 (M a - Q) + Phi_q^T mu; Phi] (natural order) and, if want_jac, the
     iteration matrix [[M + bh2 (H_mu/bh2 - Q_q) - gh Q_v, Phi_q^T], [Phi_q, 0]] into J
-    (zeroed here, rows/columns placed by P.pos).
+    (zeroed here, rows/columns placed by P.pos): :func:`assemble_structure` and
+    :func:`add_latch_tangent`."""
+    assemble_structure(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r, J,
+                       want_jac, coupling)
+    if want_jac:
+        add_latch_tangent(P, W, q, bh2, gh, J)
+
+
+@jit
+def add_latch_tangent(P, W, q, bh2, gh, J):
+    """Add the engaged latches' tangent -(bh2 dQ_L/dq + gh dQ_L/dv) into J (placed by P.pos):
+    -(bh2 dT/dtheta + gh dT/dtheta_dot) g g^T per latch, and the torque's direction
+    Hessians -bh2 T (+-) D^T H D. Uses the joint gradients and the latch torques (W.lat) of
+    the preceding :func:`assemble_structure` at the same q, v."""
+    for k in range(len(P.ang_a)):
+        t_l, dt_l, dt_lv = W.lat[k, 0], W.lat[k, 1], W.lat[k, 2]
+        coef = -bh2 * dt_l - gh * dt_lv
+        if coef != 0.0:
+            _add_joint_outer(P, W, J, k, k, coef)
+        if t_l != 0.0:
+            _add_dir_hessian(P, J, q, P.ang_a[k], -bh2 * P.ang_sign[k] * t_l)
+            _add_dir_hessian(P, J, q, P.ang_b[k], bh2 * P.ang_sign[k] * t_l)
+
+
+@jit
+def _add_joint_outer(P, W, J, k1, k2, coef):
+    """J += coef g_k1^T g_k2 (the joint angles' gradients W.gcol, W.gval)."""
+    gcol, gval = W.gcol, W.gval
+    for c1 in range(8):
+        i = gcol[k1, c1]
+        if i < 0:
+            continue
+        gi = coef * gval[k1, c1]
+        for c2 in range(8):
+            j = gcol[k2, c2]
+            if j >= 0:
+                _add(J, P, i, j, gi * gval[k2, c2])
+
+
+@jit
+def assemble_structure(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r, J,
+                       want_jac, coupling):
+    """:func:`assemble` without the latches' tangent (their torques are in r, and in W.lat
+    for :func:`add_latch_tangent`).
 
     coupling=False leaves out the off-diagonal joint-torque terms G_k1^T (dtau_k1/dtheta_k2)
     G_k2, k1 != k2 (the cable loop's coupling of neighbouring joints: they link a panel's
@@ -143,48 +193,16 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
     for k in range(k_j):
         tau[k] = spring_torque(P.sp_k[k], P.sp_th0[k], theta[k])
     cable_loop_torque(P.C, P.k_ccl, theta, tau)
-    dtau, dtau_v = W.dtau, W.dtau_v
-    dtau[:, :] = P.slope
-    dtau_v[:] = 0.0
-    any_engaged = False
-    for k in range(k_j):
-        if engaged[k]:
-            any_engaged = True
-    if any_engaged:
-        lp = P.lat_par
-        for k in range(k_j):
-            if engaged[k]:
-                t_l, dt_l, dt_lv = latch_torque(theta[k], theta_dot[k], P.lat_angle[k], lp[0],
-                                                lp[1], lp[2], lp[3], lp[4], lp[5], lp[6])
-                tau[k] += t_l
-                dtau[k, k] += dt_l
-                dtau_v[k] = dt_lv
-    for k in range(k_j):
-        for c in range(8):
-            if gcol[k, c] >= 0:
-                Q[gcol[k, c]] += gval[k, c] * tau[k]
     if want_jac:
-        # -bh2 (G^T dtau G) - gh (G^T dtau_v G)
+        # -bh2 (G^T dtau G) for the springs and the cable loop
         for k1 in range(k_j):
             for k2 in range(k_j):
                 if k1 != k2 and not coupling:
                     continue
-                coef = -bh2 * dtau[k1, k2]
-                if k1 == k2:
-                    coef -= gh * dtau_v[k1]
-                if coef == 0.0:
-                    continue
-                for c1 in range(8):
-                    i = gcol[k1, c1]
-                    if i < 0:
-                        continue
-                    gi = coef * gval[k1, c1]
-                    for c2 in range(8):
-                        j = gcol[k2, c2]
-                        if j >= 0:
-                            _add(J, P, i, j, gi * gval[k2, c2])
-        # -bh2 sum_m w_m D_m^T H_m D_m, w = S^T tau
-    if want_jac:
+                coef = -bh2 * P.slope[k1, k2]
+                if coef != 0.0:
+                    _add_joint_outer(P, W, J, k1, k2, coef)
+        # -bh2 sum_m w_m D_m^T H_m D_m, w = S^T tau (the latches' part: add_latch_tangent)
         n_dir = P.dir_idx.shape[0]
         wm = W.wm
         wm[:] = 0.0
@@ -194,6 +212,19 @@ def assemble(P, W, q, v, a, mu, bh2, gh, theta_ref, yaw_ref, engaged, command, r
         for mdir in range(n_dir):
             if wm[mdir] != 0.0:
                 _add_dir_hessian(P, J, q, mdir, -bh2 * wm[mdir])
+    lat = W.lat
+    lat[:, :] = 0.0
+    lp = P.lat_par
+    for k in range(k_j):
+        if engaged[k]:
+            t_l, dt_l, dt_lv = latch_torque(theta[k], theta_dot[k], P.lat_angle[k], lp[0],
+                                            lp[1], lp[2], lp[3], lp[4], lp[5], lp[6])
+            tau[k] += t_l
+            lat[k, 0], lat[k, 1], lat[k, 2] = t_l, dt_l, dt_lv
+    for k in range(k_j):
+        for c in range(8):
+            if gcol[k, c] >= 0:
+                Q[gcol[k, c]] += gval[k, c] * tau[k]
     # --- hub torque (command, PD) through the hub direction -------------------------
     hx, hy = _direction(P, q, 0)
     hgx, hgy = angle_gradient(hx, hy)

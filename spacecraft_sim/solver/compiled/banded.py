@@ -60,3 +60,31 @@ def band_solve(A, kl, ku, piv, b):
         for j in range(k + 1, min(k + kl + ku + 1, N)):
             s -= A[k, j] * b[j]
         b[k] = s / A[k, k]
+
+
+@jit
+def band_solve_many(A, kl, ku, piv, B):
+    """Solve with the factors of :func:`band_lu` for every column of B (N x s), in place
+    (the row operations of :func:`band_solve`, applied to whole rows of B)."""
+    N, s = B.shape
+    for k in range(N):
+        p = piv[k]
+        if p != k:
+            for c in range(s):
+                tmp = B[k, c]
+                B[k, c] = B[p, c]
+                B[p, c] = tmp
+        for i in range(k + 1, min(k + kl + 1, N)):
+            f = A[i, k]
+            if f != 0.0:
+                for c in range(s):
+                    B[i, c] -= f * B[k, c]
+    for k in range(N - 1, -1, -1):
+        for j in range(k + 1, min(k + kl + ku + 1, N)):
+            f = A[k, j]
+            if f != 0.0:
+                for c in range(s):
+                    B[k, c] -= f * B[j, c]
+        d = A[k, k]
+        for c in range(s):
+            B[k, c] = B[k, c] / d

@@ -62,10 +62,13 @@ import numpy as np
 
 from spacecraft_sim.jit import jit
 from spacecraft_sim.model.laws import latch_engages
-from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, assemble,  # noqa: F401
-                                                     hub_yaw, joint_angles, make_work)
+from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, add_latch_tangent,  # noqa: F401
+                                                     assemble, assemble_structure, hub_yaw,
+                                                     joint_angles, make_work)
 from spacecraft_sim.solver.compiled.banded import band_lu, band_solve
 from spacecraft_sim.solver.compiled.contact import accept_contacts, add_contacts, contact_error
+from spacecraft_sim.solver.compiled.low_rank import (clear_fast, low_rank_solve,
+                                                     structure_columns, update_capacitance)
 from spacecraft_sim.solver.step_control import ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK
 
 OK, NEWTON_FAILED, NON_FINITE, PENETRATION, VELOCITY_VIOLATION = 0, 1, 2, 3, 4
@@ -75,12 +78,14 @@ STEPS, ITERATIONS, FACTORIZATIONS, FAILED, SOLVES, REJECTED = range(6)
 # contraction within a step, full Newton (reuse = 0, or the retry of a failed try)
 (R_NO_FACTORS, R_STALE, R_AGE, R_SIGNATURE, R_STEP_CHANGE, R_CONTRACTION,
  R_FULL_NEWTON) = range(6, 13)
-N_COUNTERS = 13
+CONTACT_UPDATES = 13    # low-rank updates of the fast tangent (capacitance factorisations)
+N_COUNTERS = 14
 RHO_REFRESH = 0.25      # modified Newton: refresh the matrix if |dx_k| > RHO_REFRESH |dx_(k-1)|
 MAX_HALVINGS = 6        # a step that fails is halved at most this many times
 MAX_ITER_MODIFIED = 10  # modified Newton gives up after this many, then full Newton
 ITER_STALE = 3         # modified Newton: a step needing more iterations refreshes the matrix
 H_CHANGE = 1e-3         # relative step change that forces a refactorisation
+H_CHANGE_LOW_RANK = 0.3  # the same with the low-rank contact update (the structure only)
 
 
 @jit
@@ -117,6 +122,8 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
     for c in range(n_c):                 # clearance joints in contact
         if P.cl_state[c, 0] != 0.0:
             sig += 2.0 ** (2 * k_j + c)
+    L = W.lr
+    low_rank = reuse > 0 and L.p.shape[0] > 0
     cause = R_FULL_NEWTON
     if reuse > 0:
         if meta[0] == 0.0:
@@ -125,13 +132,14 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             cause = R_STALE
         elif meta[1] >= reuse:
             cause = R_AGE
-        elif meta[3] != sig:
+        elif meta[3] != sig and not low_rank:
             cause = R_SIGNATURE
-        elif abs(h - meta[2]) > H_CHANGE * h:
+        elif abs(h - meta[2]) > (H_CHANGE_LOW_RANK if low_rank else H_CHANGE) * h:
             cause = R_STEP_CHANGE
         else:
             cause = -1
     refactor = cause >= 0
+    fast = low_rank          # the fast tangent is assembled at the first iterate
     r, rp, qn, an, vn = W.r, W.rp, W.qn, W.an, W.vn
     prev = np.inf
     for it in range(1, max_iter + 1):
@@ -142,25 +150,45 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             qn[i] = q[i] + dq[i]
             an[i] = (dq[i] - base[i]) / bh2
             vn[i] = v_base[i] + gh * an[i]
-        assemble(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged, command, r, LU,
-                 refactor, P.coupled)
-        if n_c > 0:
-            add_contacts(P, W, qn, vn, bh2, gh, r, LU, refactor)
+        if low_rank:         # structure into LU, contacts and latch stops into L.J
+            fast = fast or refactor
+            assemble_structure(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged,
+                               command, r, LU, refactor, P.coupled)
+            if fast:
+                clear_fast(L)
+                add_latch_tangent(P, W, qn, bh2, gh, L.J)
+            if n_c > 0:
+                add_contacts(P, W, qn, vn, bh2, gh, r, L.J, fast)
+        else:
+            assemble(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged, command, r,
+                     LU, refactor, P.coupled)
+            if n_c > 0:
+                add_contacts(P, W, qn, vn, bh2, gh, r, LU, refactor)
         fresh = refactor
+        fast_now = fast
+        ok = True
         if refactor:
             ok = band_lu(LU, P.kl, P.ku, piv)
             counters[FACTORIZATIONS] += 1
             counters[cause] += 1
-            if not ok:
-                meta[0] = 0.0
-                counters[FAILED] += 1
-                counters[ITERATIONS] += it
-                return -it
+            if ok and low_rank:
+                structure_columns(LU, P.kl, P.ku, piv, L)
             meta[0], meta[1], meta[2], meta[3], meta[4] = 1.0, 0.0, h, sig, 0.0
             refactor = False
+        if ok and fast:
+            ok = update_capacitance(L)
+            counters[CONTACT_UPDATES] += 1
+            fast = False
+        if not ok:
+            meta[0] = 0.0
+            counters[FAILED] += 1
+            counters[ITERATIONS] += it
+            return -it
         for i in range(N):
             rp[P.pos[i]] = -r[i]
         band_solve(LU, P.kl, P.ku, piv, rp)
+        if low_rank:
+            low_rank_solve(L, rp)
         counters[SOLVES] += 1
         nrm = 0.0
         finite = True
@@ -198,8 +226,11 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             counters[ITERATIONS] += it
             return it
         if reuse > 0 and not fresh and nrm > RHO_REFRESH * prev:
-            refactor = True
-            cause = R_CONTRACTION
+            if low_rank and not fast_now:
+                fast = True      # first the fast tangent at this iterate, then the structure
+            else:
+                refactor = True
+                cause = R_CONTRACTION
         prev = nrm
     meta[0] = 0.0
     counters[FAILED] += 1
