@@ -94,10 +94,12 @@ PARAMS: tuple[Param, ...] = (
        '0 = full Newton (a new matrix every iteration)', 0, 100000),
     _p('solver.contact_update', str, 'refactor', '-',
        'modified Newton with clearance joints or latches: refactor (the whole matrix is '
-       'refreshed whenever the step or a contact/latch state changes) or low_rank (the '
+       'refreshed whenever the step or a contact/latch state changes), low_rank (the '
        'structure is kept, the contact and latch-stop tangent added exactly at every step '
-       'as a low-rank correction); no effect with full Newton',
-       choices=('refactor', 'low_rank')),
+       'as a low-rank correction) or rescale (the structure is kept as its mass, stiffness '
+       'and damping parts and recombined at every step with the current contact and '
+       'latch-stop tangent, then refactored); no effect with full Newton',
+       choices=('refactor', 'low_rank', 'rescale')),
     _p('solver.tolerance', float, 1e-10, 'm', 'Newton convergence bound on the position update',
        0.0, 1e-3, low_open=True),
     _p('solver.max_iterations', int, 25, '-', 'Newton iterations per step before the step is cut',

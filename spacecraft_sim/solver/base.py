@@ -83,7 +83,9 @@ class Options:
     'interpreted' (the same step loop, uncompiled); contact_update (modified Newton only):
     'refactor' (the whole matrix is refreshed on a step change or a contact/latch change) or
     'low_rank' (the structure is kept and the contact and latch-stop tangent is added exactly
-    at every step, :mod:`spacecraft_sim.solver.compiled.low_rank`)."""
+    at every step, :mod:`spacecraft_sim.solver.compiled.low_rank`) or 'rescale' (the kept
+    structure is recombined at the current step size with the current contact and latch-stop
+    tangent and refactored at every step)."""
 
     dt: float = 2e-4
     step_control: str = 'fixed'

@@ -64,6 +64,8 @@ class Newmark(Integrator):
         lr = None
         if o.contact_update == 'low_rank' and reuse > 0:
             lr = make_low_rank(N, fast_coordinates(self.P), self.P.pos)
+        elif o.contact_update == 'rescale' and reuse > 0:
+            lr = make_low_rank(N, np.zeros(0, np.int64), self.P.pos, rescale=True)
         self.W = loop.make_work(self.n, self.m, len(self.P.ang_a), self.P.dir_idx.shape[0], lr)
         self._LU = np.zeros((N, N))
         self._piv = np.zeros(N, np.int64)

@@ -67,8 +67,10 @@ from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, add_latch
                                                      joint_angles, make_work)
 from spacecraft_sim.solver.compiled.banded import band_lu, band_solve
 from spacecraft_sim.solver.compiled.contact import accept_contacts, add_contacts, contact_error
-from spacecraft_sim.solver.compiled.low_rank import (clear_fast, low_rank_solve,
-                                                     structure_columns, update_capacitance)
+from spacecraft_sim.solver.compiled.low_rank import (clear_fast, low_rank_solve, rescaled_matrix,
+                                                     split_structure, structure_columns,
+                                                     update_capacitance)
+from spacecraft_sim.solver.compiled.outputs import index1_matrix
 from spacecraft_sim.solver.step_control import ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK
 
 OK, NEWTON_FAILED, NON_FINITE, PENETRATION, VELOCITY_VIOLATION = 0, 1, 2, 3, 4
@@ -124,6 +126,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             sig += 2.0 ** (2 * k_j + c)
     L = W.lr
     low_rank = reuse > 0 and L.p.shape[0] > 0
+    rescale = reuse > 0 and L.A.shape[0] > 0
     cause = R_FULL_NEWTON
     if reuse > 0:
         if meta[0] == 0.0:
@@ -132,14 +135,15 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             cause = R_STALE
         elif meta[1] >= reuse:
             cause = R_AGE
-        elif meta[3] != sig and not low_rank:
+        elif meta[3] != sig and not (low_rank or rescale):
             cause = R_SIGNATURE
-        elif abs(h - meta[2]) > (H_CHANGE_LOW_RANK if low_rank else H_CHANGE) * h:
+        elif abs(h - meta[2]) > (H_CHANGE_LOW_RANK if low_rank else H_CHANGE) * h and \
+                not rescale:
             cause = R_STEP_CHANGE
         else:
             cause = -1
     refactor = cause >= 0
-    fast = low_rank          # the fast tangent is assembled at the first iterate
+    fast = low_rank or rescale       # the fast tangent is assembled at the first iterate
     r, rp, qn, an, vn = W.r, W.rp, W.qn, W.an, W.vn
     prev = np.inf
     for it in range(1, max_iter + 1):
@@ -159,6 +163,19 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
                 add_latch_tangent(P, W, qn, bh2, gh, L.J)
             if n_c > 0:
                 add_contacts(P, W, qn, vn, bh2, gh, r, L.J, fast)
+        elif rescale:        # structure kept as components, recombined at this h
+            fast = fast or refactor
+            assemble_structure(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged,
+                               command, r, LU, refactor, P.coupled)
+            if refactor:
+                _split(P, W, qn, vn, an, bh2, gh, theta_ref, yaw_ref[0], engaged, command, LU,
+                       L)
+            elif fast:
+                rescaled_matrix(L, P.kl, P.ku, bh2, gh, LU)
+            if fast:
+                add_latch_tangent(P, W, qn, bh2, gh, LU)
+            if n_c > 0:
+                add_contacts(P, W, qn, vn, bh2, gh, r, LU, fast)
         else:
             assemble(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged, command, r,
                      LU, refactor, P.coupled)
@@ -167,14 +184,19 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
         fresh = refactor
         fast_now = fast
         ok = True
-        if refactor:
+        if refactor or (rescale and fast):
             ok = band_lu(LU, P.kl, P.ku, piv)
             counters[FACTORIZATIONS] += 1
-            counters[cause] += 1
+            if refactor:
+                counters[cause] += 1
+                meta[0], meta[1], meta[2], meta[3], meta[4] = 1.0, 0.0, h, sig, 0.0
+            else:
+                counters[CONTACT_UPDATES] += 1
             if ok and low_rank:
                 structure_columns(LU, P.kl, P.ku, piv, L)
-            meta[0], meta[1], meta[2], meta[3], meta[4] = 1.0, 0.0, h, sig, 0.0
             refactor = False
+        if rescale:
+            fast = False
         if ok and fast:
             ok = update_capacitance(L)
             counters[CONTACT_UPDATES] += 1
@@ -226,7 +248,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             counters[ITERATIONS] += it
             return it
         if reuse > 0 and not fresh and nrm > RHO_REFRESH * prev:
-            if low_rank and not fast_now:
+            if (low_rank or rescale) and not fast_now:
                 fast = True      # first the fast tangent at this iterate, then the structure
             else:
                 refactor = True
@@ -236,6 +258,23 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
     counters[FAILED] += 1
     counters[ITERATIONS] += max_iter
     return -max_iter
+
+
+@jit
+def _split(P, W, q, v, a, bh2, gh, theta_ref, yaw_ref, engaged, command, J, L):
+    """The components of the structure J assembled at (bh2, gh) (``low_rank.split_structure``):
+    the index-1 matrix, the velocity tangent (zero without panel damping and PD control:
+    then no assembly) and the rest."""
+    index1_matrix(P, q, L.A)
+    if P.damp != 0.0 or P.hub_par[0] != 0.0:
+        zero = L.z0[:P.m]
+        assemble_structure(P, W, q, v, a, zero, 0.0, 1.0, theta_ref, yaw_ref, engaged, command,
+                           W.rp, L.D, True, P.coupled)
+        N = J.shape[0]
+        for i in range(N):
+            for j in range(N):
+                L.D[i, j] -= L.A[i, j]
+    split_structure(J, P.kl, P.ku, bh2, gh, L)
 
 
 @jit

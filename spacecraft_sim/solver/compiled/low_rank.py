@@ -38,7 +38,8 @@ import numpy as np
 from spacecraft_sim.jit import jit
 from spacecraft_sim.solver.compiled.banded import band_lu, band_solve, band_solve_many
 
-LowRank = namedtuple('LowRank', ['idx', 'p', 'Z', 'C', 'K', 'kpiv', 'J', 'xs', 'y'])
+LowRank = namedtuple('LowRank', ['idx', 'p', 'Z', 'C', 'K', 'kpiv', 'J', 'xs', 'y',
+                                 'A', 'B', 'D', 'z0'])
 
 
 def fast_coordinates(P) -> np.ndarray:
@@ -54,14 +55,17 @@ def fast_coordinates(P) -> np.ndarray:
     return np.array(sorted(idx), np.int64)
 
 
-def make_low_rank(N: int, idx: np.ndarray, pos: np.ndarray) -> LowRank:
+def make_low_rank(N: int, idx: np.ndarray, pos: np.ndarray, rescale: bool = False) -> LowRank:
     """The workspace for the coordinates idx of an N x N iteration matrix whose band
-    ordering is pos (idx empty: no low-rank update)."""
+    ordering is pos (idx empty: no low-rank update); rescale: the structure components of
+    :func:`rescaled_matrix` instead (``solver.contact_update: rescale``)."""
     s = len(idx)
     idx = np.asarray(idx, np.int64)
+    nc = N if rescale else 0
     return LowRank(idx, np.ascontiguousarray(np.asarray(pos, np.int64)[idx]), np.zeros((N, s)),
                    np.zeros((s, s)), np.zeros((s, s)), np.zeros(s, np.int64),
-                   np.zeros((N, N) if s else (0, 0)), np.zeros(s), np.zeros(s))
+                   np.zeros((N, N) if s else (0, 0)), np.zeros(s), np.zeros(s),
+                   np.zeros((nc, nc)), np.zeros((nc, nc)), np.zeros((nc, nc)), np.zeros(nc))
 
 
 @jit
@@ -119,3 +123,26 @@ def low_rank_solve(L, x):
         for a in range(s):
             acc += Z[i, a] * y[a]
         x[i] -= acc
+
+
+@jit
+def split_structure(J, kl, ku, bh2, gh, L):
+    """Keep the structure J_s = A + bh2 B + gh D of a fresh assembly J at (bh2, gh) as its
+    components: L.A (the index-1 matrix [[M, Phi_q^T], [Phi_q, 0]]) and L.D (the velocity
+    tangent) given, L.B = (J - A - gh D) / bh2 (the stiffness, the angle and
+    constraint Hessians: every term of the assembly scales with bh2 or gh or neither, with
+    mu = bh2 lambda at fixed lambda). Band entries only (with the LU's fill region)."""
+    N = J.shape[0]
+    for i in range(N):
+        for j in range(max(0, i - kl), min(N, i + kl + ku + 1)):
+            L.B[i, j] = (J[i, j] - L.A[i, j] - gh * L.D[i, j]) / bh2
+
+
+@jit
+def rescaled_matrix(L, kl, ku, bh2, gh, J):
+    """J = A + bh2 B + gh D of the kept components (band and fill region; the fast terms
+    are added after)."""
+    N = J.shape[0]
+    for i in range(N):
+        for j in range(max(0, i - kl), min(N, i + kl + ku + 1)):
+            J[i, j] = L.A[i, j] + bh2 * L.B[i, j] + gh * L.D[i, j]
