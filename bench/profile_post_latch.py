@@ -10,11 +10,14 @@ work done (steps, iterations = residual assemblies, factorisations by cause, lin
 solves). At every tenth sample the compiled kernels are timed on the state reached, in
 compiled loops of ``REPS`` calls (best of three), on private buffers so that the run is not
 disturbed: the tangent assembly (structure + contacts, residual included), the residual
-assembly alone, the banded LU, the banded solve, and with ``solver.contact_update:
-low_rank`` the contact update (contact tangent on the contact coordinates and the
-capacitance factorisation) and the corrected solve. The split is count x mean kernel cost;
-"rest of the loop" is the measured advance wall minus the attributed parts (acceptance
-checks, error estimate, save/restore of rejected tries, step control).
+assembly alone, the banded LU, the banded solve; with ``solver.contact_update: rescale``
+the fast update (recombined structure + contact and latch-stop tangents, then the LU) and
+the split of a structural refresh into its parts; with ``low_rank`` the fast update
+(contact and latch-stop tangents, capacitance matrix and its LU), Z = J_s^{-1} E and the
+Woodbury correction of a solve. The split is count x mean kernel cost; "rest of the loop"
+is the measured advance wall minus the attributed parts (acceptance checks, error
+estimate, save/restore of rejected tries, step control, the per-iteration vector work,
+and whatever the isolated kernels time faster than inside the loop).
 
     .venv/bin/python bench/profile_post_latch.py [--config config/flexible_clearance.yaml]
         [--start 12] [--span 1] [--sample 0.01] [--set key=value ...] [--out PATH]
@@ -74,7 +77,44 @@ def _kernels():
             b[:] = b0
             B.band_solve(LU, kl, ku, piv, b)
 
-    return assembly, lu, copy, solve
+    from spacecraft_sim.solver.compiled import low_rank as LR
+    from spacecraft_sim.solver.compiled import outputs as O
+
+    @numba.njit
+    def fast(P, W, L, q, v, bh2, gh, r, J, mode, reps):
+        """The fast update without its LU: rescale = recombined structure + latch + contact
+        tangents; low_rank = latch + contact tangents + capacitance matrix."""
+        for _ in range(reps):
+            if mode == 1:
+                LR.rescaled_matrix(L, P.kl, P.ku, bh2, gh, J)
+                A.add_latch_tangent(P, W, q, bh2, gh, J)
+                C.add_contacts(P, W, q, v, bh2, gh, r, J, True)
+            elif mode == 2:
+                LR.clear_fast(L)
+                A.add_latch_tangent(P, W, q, bh2, gh, L.J)
+                C.add_contacts(P, W, q, v, bh2, gh, r, L.J, True)
+                LR.update_capacitance(L)
+            else:
+                C.add_contacts(P, W, q, v, bh2, gh, r, J, False)
+
+    @numba.njit
+    def struct_extra(P, J, L, q, bh2, gh, LU, piv, mode, reps):
+        """What a structural refresh adds: rescale = the split into components; low_rank =
+        Z = J_s^{-1} E."""
+        for _ in range(reps):
+            if mode == 1:
+                O.index1_matrix(P, q, L.A)
+                LR.split_structure(J, P.kl, P.ku, bh2, gh, L)
+            elif mode == 2:
+                LR.structure_columns(LU, P.kl, P.ku, piv, L)
+
+    @numba.njit
+    def lr_solve(L, x0, x, reps):
+        for _ in range(reps):
+            x[:] = x0
+            LR.low_rank_solve(L, x)
+
+    return assembly, lu, copy, solve, fast, struct_extra, lr_solve
 
 
 def _best(fn, *args) -> float:
@@ -91,7 +131,9 @@ def kernel_costs(sim, kernels) -> dict:
     from spacecraft_sim.solver.compiled.assemble import make_work
     s, m = sim.solver, sim.model
     P = s.P
-    assembly, lu, copy, solve = kernels
+    assembly, lu, copy, solve, fast, struct_extra, lr_solve = kernels
+    L = type(s.W.lr)(*[x.copy() for x in s.W.lr])
+    mode = 1 if L.A.shape[0] else (2 if L.p.shape[0] else 0)
     W = make_work(P.n, P.m, len(P.ang_a), P.dir_idx.shape[0])
     N = P.n + P.m
     h = s._ctl[2] if s._ctl[2] > 0 else s.options.dt
@@ -108,6 +150,18 @@ def kernel_costs(sim, kernels) -> dict:
     out['lu'] = _best(lu, J, LU, P.kl, P.ku, piv) - _best(copy, J, LU)
     b0 = np.random.default_rng(0).standard_normal(N)
     out['solve'] = _best(solve, LU, P.kl, P.ku, piv, b0, np.zeros(N))
+    LU[:, :] = J
+    from spacecraft_sim.solver.compiled.banded import band_lu
+    band_lu(LU, P.kl, P.ku, piv)
+    out['fast'] = out['struct_extra'] = out['lr_solve'] = 0.0
+    if mode:
+        r2 = np.zeros(N)
+        out['fast'] = _best(fast, P, W, L, q, v, bh2, gh, r2, J.copy(), mode) - \
+            _best(fast, P, W, L, q, v, bh2, gh, r2, J.copy(), 0) + \
+            (out['lu'] if mode == 1 else 0.0)
+        out['struct_extra'] = _best(struct_extra, P, J, L, q, bh2, gh, LU, piv, mode)
+    if mode == 2:
+        out['lr_solve'] = _best(lr_solve, L, b0, np.zeros(N))
     return out
 
 
@@ -147,16 +201,28 @@ def table(res: dict, span: float) -> list[str]:
     d, k = res['counts'], res['kernel']
     adv, outw = res['advance_wall'], res['outputs_wall']
     fact, it, solves = d['factorizations'], d['newton_iterations'], d['linear_solves']
-    refresh = fact * (k['tangent'] - k['residual'] + k['lu'])
+    n_fast = d.get('contact_updates', 0)
+    mode = 'rescale' if k['struct_extra'] and k['lr_solve'] == 0.0 else \
+        ('low_rank' if k['lr_solve'] else 'refactor')
+    n_struct = fact - (n_fast if mode == 'rescale' else 0)
+    refresh = n_struct * (k['tangent'] - k['residual'] + k['lu'] + k['struct_extra'])
+    fast = n_fast * k['fast']
     resid = it * k['residual']
-    solve = solves * k['solve']
-    rest = adv - refresh - resid - solve
+    solve = solves * (k['solve'] + k['lr_solve'])
+    rest = adv - refresh - fast - resid - solve
     total = adv + outw
-    rows = [('refreshes: tangent assembly + banded LU', f'{fact} x '
-             f'{1e6 * (k["tangent"] - k["residual"]):.2f} + {1e6 * k["lu"]:.2f} us', refresh),
-            ('residual assemblies (every iteration)', f'{it} x {1e6 * k["residual"]:.2f} us',
-             resid),
-            ('linear solves', f'{solves} x {1e6 * k["solve"]:.2f} us', solve),
+    extra = {'rescale': ' + split', 'low_rank': ' + Z', 'refactor': ''}[mode]
+    rows = [(f'structural refreshes: tangent assembly + banded LU{extra}', f'{n_struct} x '
+             f'({1e6 * (k["tangent"] - k["residual"]):.2f} + {1e6 * k["lu"]:.2f}'
+             + (f' + {1e6 * k["struct_extra"]:.2f}' if extra else '') + ') us', refresh)]
+    if n_fast:
+        what = ('recombined structure + contact/latch tangent + banded LU' if mode == 'rescale'
+                else 'contact/latch tangent + capacitance matrix and its LU')
+        rows.append((f'fast updates ({what})', f'{n_fast} x {1e6 * k["fast"]:.2f} us', fast))
+    rows += [('residual assemblies (every iteration)', f'{it} x {1e6 * k["residual"]:.2f} us',
+              resid),
+             ('linear solves' + (' (+ Woodbury correction)' if k['lr_solve'] else ''),
+              f'{solves} x {1e6 * (k["solve"] + k["lr_solve"]):.2f} us', solve),
             ('rest of the loop (acceptance, error estimate, rejected-try restore, control)',
              'advance wall - the above', rest),
             ('outputs (`Simulation.outputs()`)', f'{res["samples"]} x '
@@ -171,11 +237,11 @@ def table(res: dict, span: float) -> list[str]:
     for key in ('steps', 'rejected_steps', 'failed_steps', 'newton_iterations',
                 'linear_solves', 'factorizations'):
         out.append(f'| {key} | {d[key]} | {d[key] / steps:.3f} |')
-    out += ['', '| refreshes by cause (first that applies, in this order) | count | share |',
-            '|---|---|---|']
+    out += ['', '| structural refreshes by cause (first that applies, in this order) | count | '
+            'share |', '|---|---|---|']
     for key, what in _CAUSES:
         if key in d:
-            out.append(f'| {what} | {d[key]} | {100 * d[key] / max(fact, 1):.1f} % |')
+            out.append(f'| {what} | {d[key]} | {100 * d[key] / max(n_struct, 1):.1f} % |')
     for key in sorted(d):
         if key.startswith('contact_') or key.startswith('low_rank'):
             out.append(f'| {key} | {d[key]} | |')

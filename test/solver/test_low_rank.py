@@ -1,11 +1,11 @@
-"""The low-rank contact update (``solver.contact_update: low_rank``,
+"""The kept-structure contact updates (``solver.contact_update: low_rank`` and ``rescale``,
 ``solver/compiled/low_rank.py``).
 
 * The kernel: banded factors of J_s, Z = J_s^{-1} E and the capacitance system give
   (J_s + E C E^T)^{-1} b; checked against numpy.linalg.solve on random banded matrices
   with a random, a singular and a zero low-rank term, in a permuted ordering.
-* The integrator: the converged steps of the low-rank path equal those of whole-matrix
-  refactoring within the Newton tolerance, over a short clearance run with contacts
+* The integrator: the converged steps of the low-rank and the rescale paths equal those of
+  whole-matrix refactoring within the Newton tolerance, over a short clearance run with contacts
   closing and opening (fixed steps, so that both take the same steps).
 """
 import numpy as np
@@ -99,17 +99,22 @@ def _run(over, steps, dt):
     return sim, peak
 
 
-def test_low_rank_steps_equal_refactored_steps_within_the_newton_tolerance():
-    """800 fixed steps through the first impacts of flexible_clearance. Newton stops within
-    tol (1 + |q|) of the exact step, so any two Newton variants differ by a few tol here
-    (full Newton against the shipped modified Newton: 3.3 tol; the low-rank path: 5.1)."""
+@pytest.mark.parametrize('update', ['low_rank', 'rescale'])
+def test_kept_structure_steps_equal_refactored_steps_within_the_newton_tolerance(update):
+    """800 fixed steps through the first impacts of flexible_clearance, with the structure
+    kept (low_rank: Woodbury correction; rescale: recombined at each step) against the
+    whole matrix refreshed. Newton stops within tol (1 + |q|) of the exact step, so any two
+    Newton variants differ by a few tol here (full Newton against the shipped modified
+    Newton: 3.3 tol; the low-rank path: 5.1)."""
     steps, dt = 800, 2.5e-5
     ref, peak_ref = _run({'solver.contact_update': 'refactor'}, steps, dt)
-    low, peak = _run({'solver.contact_update': 'low_rank'}, steps, dt)
+    low, peak = _run({'solver.contact_update': update, 'solver.jacobian_reuse': 20}, steps, dt)
     full, _ = _run({'solver.jacobian_reuse': 0}, steps, dt)
     st = low.stats()
     assert st['steps'] == ref.stats()['steps'] == steps
-    assert st['contact_updates'] >= steps                    # the low-rank path ran
+    # the path ran: low_rank updates at every step, rescale while something is in contact
+    assert st['contact_updates'] >= (steps if update == 'low_rank' else 5)
+    assert sum(st[k] for k in st if k.startswith('refresh_')) < ref.stats()['factorizations'] / 5
     assert ref.stats()['contact_updates'] == 0
     assert peak > 10.0 and peak_ref > 10.0                    # through contact
     impacts = low.solver.P.cl_out[:, 2]

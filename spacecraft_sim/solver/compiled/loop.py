@@ -48,7 +48,8 @@ and checks the state: status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (
 Arrays shared with the integrator (updated in place): ``t`` (1), ``q, v, a`` (n), ``lam``
 (m), ``ap`` (2, n), ``theta_ref`` (joints), ``yaw_ref`` (1), ``engaged`` (joints, bool),
 ``latch_times`` (joints), ``LU`` (N, N), ``piv`` (N), ``meta`` = [have factors, their age in
-steps, their h, their latch signature, stale (refresh at the next step)], ``counters`` =
+steps, their h, their latch signature, stale (refresh at the next step), the h and the
+signature of the last factored matrix], ``counters`` =
 [steps, Newton iterations, factorisations, failed tries, linear solves, rejected steps,
 then the factorisations by cause ``R_*``], ``ctl`` = [next step,
 smallest accepted step, previous accepted step (0: none), previous error estimate],
@@ -114,16 +115,19 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
     # latch signature: engaged latches, and engaged latches outside the free band of their
     # stop (in contact) at the last accepted state; a change forces a fresh matrix
     sig = 0.0
+    active = False                       # a stop or a clearance joint in contact
     k_j = len(engaged)
     for k in range(k_j):
         if engaged[k]:
             sig += 2.0 ** k
             if abs(theta_ref[k] - P.lat_angle[k]) > P.lat_par[4]:
                 sig += 2.0 ** (k + k_j)
+                active = True
     n_c = P.cl_pos.shape[0]
     for c in range(n_c):                 # clearance joints in contact
         if P.cl_state[c, 0] != 0.0:
             sig += 2.0 ** (2 * k_j + c)
+            active = True
     L = W.lr
     low_rank = reuse > 0 and L.p.shape[0] > 0
     rescale = reuse > 0 and L.A.shape[0] > 0
@@ -144,6 +148,8 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             cause = -1
     refactor = cause >= 0
     fast = low_rank or rescale       # the fast tangent is assembled at the first iterate
+    if rescale and not active and meta[6] == sig and abs(h - meta[5]) <= H_CHANGE * h:
+        fast = False                     # nothing in contact: the kept matrix is current
     r, rp, qn, an, vn = W.r, W.rp, W.qn, W.an, W.vn
     prev = np.inf
     for it in range(1, max_iter + 1):
@@ -192,6 +198,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
                 meta[0], meta[1], meta[2], meta[3], meta[4] = 1.0, 0.0, h, sig, 0.0
             else:
                 counters[CONTACT_UPDATES] += 1
+            meta[5], meta[6] = h, sig
             if ok and low_rank:
                 structure_columns(LU, P.kl, P.ku, piv, L)
             refactor = False
