@@ -69,7 +69,7 @@ class Newmark(Integrator):
         self.W = loop.make_work(self.n, self.m, len(self.P.ang_a), self.P.dir_idx.shape[0], lr)
         self._LU = np.zeros((N, N))
         self._piv = np.zeros(N, np.int64)
-        self._meta = np.zeros(7)
+        self._meta = np.zeros(8)
         self._ctl = np.array([o.dt, o.dt, 0.0, o.error_tolerance])
         self._detail = np.zeros(2)
         self._yaw = np.array([float(model.yaw_ref)])

@@ -48,8 +48,8 @@ and checks the state: status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (
 Arrays shared with the integrator (updated in place): ``t`` (1), ``q, v, a`` (n), ``lam``
 (m), ``ap`` (2, n), ``theta_ref`` (joints), ``yaw_ref`` (1), ``engaged`` (joints, bool),
 ``latch_times`` (joints), ``LU`` (N, N), ``piv`` (N), ``meta`` = [have factors, their age in
-steps, their h, their latch signature, stale (refresh at the next step), the h and the
-signature of the last factored matrix], ``counters`` =
+steps, their h, their latch signature, stale (refresh at the next step), the h, the
+signature and the age in steps of the last factored matrix], ``counters`` =
 [steps, Newton iterations, factorisations, failed tries, linear solves, rejected steps,
 then the factorisations by cause ``R_*``], ``ctl`` = [next step,
 smallest accepted step, previous accepted step (0: none), previous error estimate],
@@ -89,6 +89,7 @@ MAX_ITER_MODIFIED = 10  # modified Newton gives up after this many, then full Ne
 ITER_STALE = 3         # modified Newton: a step needing more iterations refreshes the matrix
 H_CHANGE = 1e-3         # relative step change that forces a refactorisation
 H_CHANGE_LOW_RANK = 0.3  # the same with the low-rank contact update (the structure only)
+FAST_REUSE = 2          # rescale: steps a matrix with a contact in it is kept at the same h
 
 
 @jit
@@ -148,8 +149,9 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             cause = -1
     refactor = cause >= 0
     fast = low_rank or rescale       # the fast tangent is assembled at the first iterate
-    if rescale and not active and meta[6] == sig and abs(h - meta[5]) <= H_CHANGE * h:
-        fast = False                     # nothing in contact: the kept matrix is current
+    if rescale and meta[6] == sig and abs(h - meta[5]) <= H_CHANGE * h and \
+            (meta[7] < FAST_REUSE or not active):
+        fast = False                     # same step and contacts: the kept matrix serves
     r, rp, qn, an, vn = W.r, W.rp, W.qn, W.an, W.vn
     prev = np.inf
     for it in range(1, max_iter + 1):
@@ -198,7 +200,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
                 meta[0], meta[1], meta[2], meta[3], meta[4] = 1.0, 0.0, h, sig, 0.0
             else:
                 counters[CONTACT_UPDATES] += 1
-            meta[5], meta[6] = h, sig
+            meta[5], meta[6], meta[7] = h, sig, 0.0
             if ok and low_rank:
                 structure_columns(LU, P.kl, P.ku, piv, L)
             refactor = False
@@ -249,6 +251,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             for i in range(m):
                 lam[i] = mu[i] / bh2
             meta[1] += 1.0
+            meta[7] += 1.0
             if it > ITER_STALE:
                 meta[4] = 1.0                            # stale: refactor at the next step
             counters[STEPS] += 1
