@@ -41,7 +41,8 @@ clearance joints' eccentricities, PI controller of Hairer & Wanner II, Sec. IV.2
 After each accepted step :func:`_accept` unwraps the joint angles and the hub yaw onto the
 references ``theta_ref``, ``yaw_ref``, records the clearance joints' onset state, engages
 latches whose angle reached the latch angle (latch time interpolated linearly in the step),
-and checks the state: status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (2),
+accumulates the impact statistics (:func:`statistics.record_step`), and checks the state:
+status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (2),
 ``PENETRATION`` (3: ``detail`` = [contact index, penetration]) or ``VELOCITY_VIOLATION``
 (4: ``detail`` = [-1, max |Phi_q v|]); ``t[0]`` is then the time reached.
 
@@ -72,6 +73,7 @@ from spacecraft_sim.solver.compiled.low_rank import (clear_fast, low_rank_solve,
                                                      split_structure, structure_columns,
                                                      update_capacitance)
 from spacecraft_sim.solver.compiled.outputs import index1_matrix
+from spacecraft_sim.solver.compiled.statistics import record_step
 from spacecraft_sim.solver.step_control import ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK
 
 OK, NEWTON_FAILED, NON_FINITE, PENETRATION, VELOCITY_VIOLATION = 0, 1, 2, 3, 4
@@ -362,6 +364,7 @@ def _accept(P, W, h, t, q, v, theta_ref, yaw_ref, engaged, latch_times, detail):
             frac = (P.lat_angle[k] - th0) / (th1 - th0) if th1 != th0 else 1.0
             latch_times[k] = t[0] - h + h * min(max(frac, 0.0), 1.0)
         theta_ref[k] = theta_new[k]
+    record_step(P, W, h, t[0], q, v, theta_ref, engaged)
     return OK
 
 
