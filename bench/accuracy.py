@@ -13,7 +13,8 @@ average). Runs go two at a time (the machine's two cores); the factor is simulat
 wall time of the run and depends on the load (recorded).
 
     .venv/bin/python bench/accuracy.py [--cases flexible_clearance,...]
-        [--variant 'solver.contact_update=rescale,solver.jacobian_reuse=20' ...] [--out PATH]
+        [--variant 'solver.contact_update=rescale,solver.jacobian_reuse=20' ...]
+        [--reference docs/reference] [--out PATH]
 """
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ def _variant(text: str) -> dict:
     return dict(parse_override(s) for s in text.split(',') if s) if text else {}
 
 
-def run_case(case: str, variant: str, duration: float) -> dict:
+def run_case(case: str, variant: str, duration: float, reference: str) -> dict:
     from spacecraft_sim.config import load_config, scenario_path
     from spacecraft_sim.solver import warm_up
     from spacecraft_sim.studies import ensemble
@@ -44,8 +45,7 @@ def run_case(case: str, variant: str, duration: float) -> dict:
     t0 = time.perf_counter()
     fig = collect(cfg, duration, 0.01)
     wall = time.perf_counter() - t0
-    checks = ensemble.judge(fig, ensemble.load(case, os.path.join(ROOT, 'docs', 'reference'))
-                            ['summary'])
+    checks = ensemble.judge(fig, ensemble.load(case, reference)['summary'])
     return {'case': case, 'variant': variant or 'as shipped', 'wall': wall,
             'rtf': duration / wall, 'checks': checks, 'steps': fig['stats']['steps']}
 
@@ -57,17 +57,19 @@ def main(argv=None) -> None:
     ap.add_argument('--variant', action='append', default=[])
     ap.add_argument('--duration', type=float, default=24.0)
     ap.add_argument('--out', default=OUT)
+    ap.add_argument('--reference', default=os.path.join(ROOT, 'docs', 'reference'),
+                    help='directory of the ensemble JSON files')
     args = ap.parse_args(argv)
     jobs = [(c, v) for c in args.cases.split(',') for v in [''] + args.variant]
     load0 = os.getloadavg()
     with ProcessPoolExecutor(2) as pool:
         res = list(pool.map(run_case, [c for c, _ in jobs], [v for _, v in jobs],
-                            [args.duration] * len(jobs)))
+                            [args.duration] * len(jobs), [args.reference] * len(jobs)))
     load1 = os.getloadavg()
     lines = ['## Accuracy against the reference ensemble', '',
              f'`bench/accuracy.py --cases {args.cases}'
              + ''.join(f" --variant '{v}'" for v in args.variant)
-             + f'`, {time.strftime("%Y-%m-%d %H:%M")} UTC, two runs at a time on 2 cores, '
+             + f' --reference {args.reference}`, {time.strftime("%Y-%m-%d %H:%M")} UTC, two runs at a time on 2 cores, '
              f'load average {load0[0]:.2f} at the start, {load1[0]:.2f} at the end.', '',
              '| case | variant | real-time factor | steps | latch times | end position | '
              '20-24 s mean yaw | window statistics inside | verdict |',

@@ -128,13 +128,17 @@ def test_outputs_work_on_the_compiled_path(scenario, t_end):
     ref.t, ref.q, ref.v, ref.latch_times[:] = fast.t, fast.q, fast.v, fast.latch_times
     r = Simulation(cfg, integrator=ref).outputs()
     a_ref, lam_ref = ref.consistent_acceleration()
+    # the compiled outputs kernel against the numpy path: equal to round-off (sums taken
+    # in another order; test_outputs_compiled.py covers every field)
     for name in ('t', 'x', 'y', 'yaw', 'vx', 'vy', 'yaw_rate', 'theta', 'theta_rate',
                  'joint_torque', 'ccl_torque', 'energy', 'latch_times'):
-        np.testing.assert_array_equal(getattr(o, name), getattr(r, name), err_msg=name)
+        np.testing.assert_allclose(getattr(o, name), getattr(r, name), rtol=1e-10, atol=0,
+                                   err_msg=name)
     scale = 1.0 + np.max(np.abs(r.hub_force))
     assert np.max(np.abs(o.hub_force - r.hub_force)) <= 1e-9 * scale
     assert abs(o.hub_torque - r.hub_torque) <= 1e-9 * (1.0 + abs(r.hub_torque))
-    np.testing.assert_array_equal(o.contact_force, r.contact_force)
+    np.testing.assert_allclose(o.contact_force, r.contact_force, rtol=0,
+                               atol=1e-12 * (1.0 + np.max(np.abs(r.contact_force))))
     assert np.max(np.abs(a_fast - a_ref)) <= 1e-9 * (1.0 + np.max(np.abs(a_ref)))
     assert np.max(np.abs(lam_fast - lam_ref)) <= 1e-9 * (1.0 + np.max(np.abs(lam_ref)))
     theta, yaw = sim.attitude()           # set by the compiled accept: equal to round-off
