@@ -198,9 +198,9 @@ class Newmark(Integrator):
 
 
 def warm_up() -> float:
-    """Compile (or load from the cache) every entry point of the step loop on small
-    problems (fixed and error-controlled steps, full and modified Newton, rigid and
-    flexible panels, clearance joints, PD control); returns the seconds it took. Call it
+    """Compile (or load from the cache) every entry point of the step loop and the outputs
+    kernel on small problems (fixed and error-controlled steps, full and modified Newton,
+    rigid and flexible panels, clearance joints, PD control); returns the seconds it took. Call it
     before real-time pacing starts."""
     from spacecraft_sim.config.loader import load_config
     from spacecraft_sim.model.spacecraft import SpacecraftModel
@@ -219,4 +219,5 @@ def warm_up() -> float:
                                                        step_control=mode))
                 s.advance(3 * cfg['dt'])
                 s.consistent_acceleration()
+                s.output_values()
     return time.perf_counter() - t0

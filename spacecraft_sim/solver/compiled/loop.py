@@ -33,6 +33,16 @@ convergence test is that of full Newton, so the accepted state solves the same e
 the same tolerance. A step that fails with kept factors is retried at the same h with full
 Newton before it is halved (at most ``MAX_HALVINGS`` times).
 
+Two modes keep the structure's tangent across step changes (``W.lr``,
+:mod:`spacecraft_sim.solver.compiled.low_rank`); the structure is then refreshed only when
+its factors are missing, ``reuse`` steps old or stale, or on slow contraction, and the fast
+terms (clearance contacts, latch stops) are assembled at the first iterate of every step:
+``low_rank`` adds them as an exact Woodbury correction to the kept factors (the structure is
+also refreshed when h changes by more than ``H_CHANGE_LOW_RANK``); ``rescale`` recombines the
+kept parts of the structure at the current h, adds the fast terms and refactors (a matrix
+with a contact in it serves up to ``FAST_REUSE`` steps at an unchanged h and signature). On
+slow contraction the fast terms are updated first, then the structure.
+
 Step control: :func:`advance` takes equal steps no longer than dt that land on the target;
 :func:`advance_controlled` takes the steps of the local-error control of
 :mod:`spacecraft_sim.solver.step_control` (error estimate of Zienkiewicz & Xie on the
