@@ -69,7 +69,8 @@ def main(argv=None) -> None:
     lines = ['## Accuracy against the reference ensemble', '',
              f'`bench/accuracy.py --cases {args.cases}'
              + ''.join(f" --variant '{v}'" for v in args.variant)
-             + f' --reference {args.reference}`, {time.strftime("%Y-%m-%d %H:%M")} UTC, two runs at a time on 2 cores, '
+             + f' --reference {args.reference}`, {time.strftime("%Y-%m-%d %H:%M")} UTC, '
+             'two runs at a time on 2 cores, '
              f'load average {load0[0]:.2f} at the start, {load1[0]:.2f} at the end.', '',
              '| case | variant | real-time factor | steps | latch times | end position | '
              '20-24 s mean yaw | window statistics inside | verdict |',
@@ -84,9 +85,11 @@ def main(argv=None) -> None:
                     f'{min(c["allowed"] for c in sel):.0e})')
         win = ch[-1]
         lines.append(f'| {r["case"]} | {r["variant"]} | {r["rtf"]:.2f} | {r["steps"]} | '
-                     f'{cell("latch time")} | {cell("x_end", "y_end")} | {cell("20-24 s mean yaw")} | '
+                     f'{cell("latch time")} | {cell("x_end", "y_end")} | '
+                     f'{cell("20-24 s mean yaw")} | '
                      f'{"ok" if win["ok"] else "FAIL"} ({win["value"]:.2f}, needs '
-                     f'{win["allowed"]:.2f}) | {"holds" if all(c["ok"] for c in ch) else "fails"} |')
+                     f'{win["allowed"]:.2f}) | '
+                     f'{"holds" if all(c["ok"] for c in ch) else "fails"} |')
     text = '\n'.join(lines) + '\n'
     print(text)
     if args.out and args.out != '-':

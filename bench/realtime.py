@@ -170,7 +170,8 @@ def main(argv=None) -> None:
             f.write('\n' + text)
     if args.png and args.png != '-':
         plot(wb, wn, f'{args.config}, offline, {args.sample:g} s samples; load '
-             f'{load0[0]:.1f}-{load1[0]:.1f}' + (f'\nthis checkout: {sets.strip()}' if sets else ''),
+             f'{load0[0]:.1f}-{load1[0]:.1f}'
+             + (f'\nthis checkout: {sets.strip()}' if sets else ''),
              args.png)
 
 

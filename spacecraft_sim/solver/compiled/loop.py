@@ -74,9 +74,9 @@ import numpy as np
 
 from spacecraft_sim.jit import jit
 from spacecraft_sim.model.laws import latch_engages
-from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, add_latch_tangent,  # noqa: F401
-                                                     assemble, assemble_structure, hub_yaw,
-                                                     joint_angles, make_work)
+from spacecraft_sim.solver.compiled.assemble import (  # noqa: F401
+    FastArrays, Work, add_latch_tangent, assemble, assemble_structure, hub_yaw, joint_angles,
+    make_work)
 from spacecraft_sim.solver.compiled.banded import band_lu, band_solve
 from spacecraft_sim.solver.compiled.contact import accept_contacts, add_contacts, contact_error
 from spacecraft_sim.solver.compiled.low_rank import (clear_fast, low_rank_solve, rescaled_matrix,

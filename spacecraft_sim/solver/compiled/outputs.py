@@ -8,8 +8,9 @@ The reactions are those of the index-1 solve at (q, v) (``solver/base.py``)
     [[M, Phi_q^T], [Phi_q, 0]] [a; lambda] = [Q; -(Phi_q v)_q v],
 
 with the matrix of :func:`assemble_structure` at beta h^2 = gamma h = 0
-(:func:`index1_matrix`, in the band ordering, factored by the banded LU) and the convective term in closed form: the rigid
-lengths |q_j - q_i|^2 - l^2 give -(Phi_q v)_q v = -2 |v_j - v_i|^2, the linear joint rows 0.
+(:func:`index1_matrix`, in the band ordering, factored by the banded LU) and the convective
+term in closed form: the rigid lengths |q_j - q_i|^2 - l^2 give
+-(Phi_q v)_q v = -2 |v_j - v_i|^2, the linear joint rows 0.
 
 ``out`` (:data:`N_SCALARS` + 3 joints + 4 contacts): yaw, yaw rate, the cable-loop torque
 of joint 2, hub force (x, y), hub torque, energy; then theta, theta_dot, the joint torques
