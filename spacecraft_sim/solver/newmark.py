@@ -24,13 +24,14 @@ import numpy as np
 
 from spacecraft_sim import jit
 from spacecraft_sim.solver.base import Integrator, Options
-from spacecraft_sim.solver.compiled import loop
+from spacecraft_sim.solver.compiled import loop, outputs
 from spacecraft_sim.solver.compiled.arrays import (band_ordering, build_arrays,
                                                    contacts_from_arrays, contacts_to_arrays,
                                                    matrix_pattern)
+from spacecraft_sim.solver.compiled.low_rank import fast_coordinates, make_low_rank
 
 log = logging.getLogger(__name__)
-_ENTRY_POINTS = ('advance', 'advance_controlled', 'generalized_force')
+_ENTRY_POINTS = ('advance', 'advance_controlled', 'generalized_force', 'output_values')
 
 
 def _kernels(backend: str) -> tuple[dict, bool]:
@@ -39,9 +40,10 @@ def _kernels(backend: str) -> tuple[dict, bool]:
         log.warning('solver.backend = numba: numba is not installed; running the step loop '
                     'interpreted (slow)')
         backend = 'interpreted'
+    mods = {name: outputs if name == 'output_values' else loop for name in _ENTRY_POINTS}
     if backend == 'interpreted':
-        return {name: jit.interpreted(getattr(loop, name)) for name in _ENTRY_POINTS}, True
-    return {name: getattr(loop, name) for name in _ENTRY_POINTS}, False
+        return {name: jit.interpreted(getattr(mods[name], name)) for name in _ENTRY_POINTS}, True
+    return {name: getattr(mods[name], name) for name in _ENTRY_POINTS}, False
 
 
 class Newmark(Integrator):
@@ -58,11 +60,16 @@ class Newmark(Integrator):
         pos, kl, ku = band_ordering(matrix_pattern(model, reuse == 0), o.ordering)
         self.P = build_arrays(model, pos, kl, ku, coupled=reuse == 0)._replace(
             max_pen=float(o.max_penetration), max_vv=float(o.max_velocity_violation))
-        self.W = loop.make_work(self.n, self.m, len(self.P.ang_a), self.P.dir_idx.shape[0])
         N = self.n + self.m
+        lr = None
+        if o.contact_update == 'low_rank' and reuse > 0:
+            lr = make_low_rank(N, fast_coordinates(self.P), self.P.pos)
+        elif o.contact_update == 'rescale' and reuse > 0:
+            lr = make_low_rank(N, np.zeros(0, np.int64), self.P.pos, rescale=True)
+        self.W = loop.make_work(self.n, self.m, len(self.P.ang_a), self.P.dir_idx.shape[0], lr)
         self._LU = np.zeros((N, N))
         self._piv = np.zeros(N, np.int64)
-        self._meta = np.array([0.0, 0.0, 0.0, 0.0, 1.0])
+        self._meta = np.zeros(8)
         self._ctl = np.array([o.dt, o.dt, 0.0, o.error_tolerance])
         self._detail = np.zeros(2)
         self._yaw = np.array([float(model.yaw_ref)])
@@ -148,6 +155,26 @@ class Newmark(Integrator):
                                          float(m.hub_torque.command), self._LU, out)
         return out
 
+    def output_values(self):
+        """(out, a, lambda) of :func:`spacecraft_sim.solver.compiled.outputs.output_values` at
+        the current state (consistent accelerations and reactions; own scratch, the kept
+        factors are untouched)."""
+        m, P = self.model, self.P
+        if not hasattr(self, '_out_buf'):
+            N = self.n + self.m
+            self._out_buf = (loop.make_work(self.n, self.m, len(P.ang_a), P.dir_idx.shape[0]),
+                             np.zeros((N, N)), np.zeros(N, np.int64), np.zeros(N),
+                             np.zeros(outputs.N_SCALARS + 3 * len(P.ang_a)
+                                      + 4 * P.cl_pos.shape[0]))
+        W, J, piv, sol, out = self._out_buf
+        with self._quiet():
+            ok = self._k['output_values'](P, W, self._q, self._v, m.theta_ref,
+                                          float(self._yaw[0]), m.latches.engaged,
+                                          float(m.hub_torque.command), J, piv, sol, out)
+        if not ok:
+            raise np.linalg.LinAlgError('singular index-1 matrix or non-finite outputs')
+        return out, sol[:self.n], sol[self.n:]
+
     def _advance(self, t_target: float):
         m, o, P = self.model, self.options, self.P
         args = (o.beta, o.gamma, o.tolerance, o.max_iterations, int(o.jacobian_reuse),
@@ -171,9 +198,9 @@ class Newmark(Integrator):
 
 
 def warm_up() -> float:
-    """Compile (or load from the cache) every entry point of the step loop on small
-    problems (fixed and error-controlled steps, full and modified Newton, rigid and
-    flexible panels, clearance joints, PD control); returns the seconds it took. Call it
+    """Compile (or load from the cache) every entry point of the step loop and the outputs
+    kernel on small problems (fixed and error-controlled steps, full and modified Newton,
+    rigid and flexible panels, clearance joints, PD control); returns the seconds it took. Call it
     before real-time pacing starts."""
     from spacecraft_sim.config.loader import load_config
     from spacecraft_sim.model.spacecraft import SpacecraftModel
@@ -192,4 +219,5 @@ def warm_up() -> float:
                                                        step_control=mode))
                 s.advance(3 * cfg['dt'])
                 s.consistent_acceleration()
+                s.output_values()
     return time.perf_counter() - t0

@@ -33,6 +33,16 @@ convergence test is that of full Newton, so the accepted state solves the same e
 the same tolerance. A step that fails with kept factors is retried at the same h with full
 Newton before it is halved (at most ``MAX_HALVINGS`` times).
 
+Two modes keep the structure's tangent across step changes (``W.lr``,
+:mod:`spacecraft_sim.solver.compiled.low_rank`); the structure is then refreshed only when
+its factors are missing, ``reuse`` steps old or stale, or on slow contraction, and the fast
+terms (clearance contacts, latch stops) are assembled at the first iterate of every step:
+``low_rank`` adds them as an exact Woodbury correction to the kept factors (the structure is
+also refreshed when h changes by more than ``H_CHANGE_LOW_RANK``); ``rescale`` recombines the
+kept parts of the structure at the current h, adds the fast terms and refactors (a matrix
+with a contact in it serves up to ``FAST_REUSE`` steps at an unchanged h and signature). On
+slow contraction the fast terms are updated first, then the structure.
+
 Step control: :func:`advance` takes equal steps no longer than dt that land on the target;
 :func:`advance_controlled` takes the steps of the local-error control of
 :mod:`spacecraft_sim.solver.step_control` (error estimate of Zienkiewicz & Xie on the
@@ -49,8 +59,10 @@ status ``OK`` (0), ``NEWTON_FAILED`` (1), ``NON_FINITE`` (2),
 Arrays shared with the integrator (updated in place): ``t`` (1), ``q, v, a`` (n), ``lam``
 (m), ``ap`` (2, n), ``theta_ref`` (joints), ``yaw_ref`` (1), ``engaged`` (joints, bool),
 ``latch_times`` (joints), ``LU`` (N, N), ``piv`` (N), ``meta`` = [have factors, their age in
-steps, their h, their latch signature, unused], ``counters`` = [steps, Newton iterations,
-factorisations, failed tries, linear solves, rejected steps], ``ctl`` = [next step,
+steps, their h, their latch signature, stale (refresh at the next step), the h, the
+signature and the age in steps of the last factored matrix], ``counters`` =
+[steps, Newton iterations, factorisations, failed tries, linear solves, rejected steps,
+then the factorisations by cause ``R_*``], ``ctl`` = [next step,
 smallest accepted step, previous accepted step (0: none), previous error estimate],
 ``detail`` (2).
 """
@@ -62,21 +74,34 @@ import numpy as np
 
 from spacecraft_sim.jit import jit
 from spacecraft_sim.model.laws import latch_engages
-from spacecraft_sim.solver.compiled.assemble import (FastArrays, Work, assemble,  # noqa: F401
-                                                     hub_yaw, joint_angles, make_work)
+from spacecraft_sim.solver.compiled.assemble import (  # noqa: F401
+    FastArrays, Work, add_latch_tangent, assemble, assemble_structure, hub_yaw, joint_angles,
+    make_work)
 from spacecraft_sim.solver.compiled.banded import band_lu, band_solve
 from spacecraft_sim.solver.compiled.contact import accept_contacts, add_contacts, contact_error
+from spacecraft_sim.solver.compiled.low_rank import (clear_fast, low_rank_solve, rescaled_matrix,
+                                                     split_structure, structure_columns,
+                                                     update_capacitance)
+from spacecraft_sim.solver.compiled.outputs import index1_matrix
 from spacecraft_sim.solver.compiled.statistics import record_step
 from spacecraft_sim.solver.step_control import ERR_FLOOR, GROW, K_I, K_P, SAFETY, SHRINK
 
 OK, NEWTON_FAILED, NON_FINITE, PENETRATION, VELOCITY_VIOLATION = 0, 1, 2, 3, 4
 STEPS, ITERATIONS, FACTORIZATIONS, FAILED, SOLVES, REJECTED = range(6)
-N_COUNTERS = 6
+# factorisations by cause (each counted once, under the first cause that applies in this
+# order): no factors kept, stale, age >= reuse, latch/contact signature, step change, slow
+# contraction within a step, full Newton (reuse = 0, or the retry of a failed try)
+(R_NO_FACTORS, R_STALE, R_AGE, R_SIGNATURE, R_STEP_CHANGE, R_CONTRACTION,
+ R_FULL_NEWTON) = range(6, 13)
+CONTACT_UPDATES = 13    # low-rank updates of the fast tangent (capacitance factorisations)
+N_COUNTERS = 14
 RHO_REFRESH = 0.25      # modified Newton: refresh the matrix if |dx_k| > RHO_REFRESH |dx_(k-1)|
 MAX_HALVINGS = 6        # a step that fails is halved at most this many times
 MAX_ITER_MODIFIED = 10  # modified Newton gives up after this many, then full Newton
 ITER_STALE = 3         # modified Newton: a step needing more iterations refreshes the matrix
 H_CHANGE = 1e-3         # relative step change that forces a refactorisation
+H_CHANGE_LOW_RANK = 0.3  # the same with the low-rank contact update (the structure only)
+FAST_REUSE = 2          # rescale: steps a matrix with a contact in it is kept at the same h
 
 
 @jit
@@ -103,47 +128,110 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
     # latch signature: engaged latches, and engaged latches outside the free band of their
     # stop (in contact) at the last accepted state; a change forces a fresh matrix
     sig = 0.0
+    active = False                       # a stop or a clearance joint in contact
     k_j = len(engaged)
     for k in range(k_j):
         if engaged[k]:
             sig += 2.0 ** k
             if abs(theta_ref[k] - P.lat_angle[k]) > P.lat_par[4]:
                 sig += 2.0 ** (k + k_j)
+                active = True
     n_c = P.cl_pos.shape[0]
     for c in range(n_c):                 # clearance joints in contact
         if P.cl_state[c, 0] != 0.0:
             sig += 2.0 ** (2 * k_j + c)
-    refactor = True
-    if reuse > 0 and meta[0] != 0.0 and meta[1] < reuse and \
-            abs(h - meta[2]) <= H_CHANGE * h and meta[3] == sig:
-        refactor = False
+            active = True
+    L = W.lr
+    low_rank = reuse > 0 and L.p.shape[0] > 0
+    rescale = reuse > 0 and L.A.shape[0] > 0
+    cause = R_FULL_NEWTON
+    if reuse > 0:
+        if meta[0] == 0.0:
+            cause = R_NO_FACTORS
+        elif meta[4] != 0.0:
+            cause = R_STALE
+        elif meta[1] >= reuse:
+            cause = R_AGE
+        elif meta[3] != sig and not (low_rank or rescale):
+            cause = R_SIGNATURE
+        elif abs(h - meta[2]) > (H_CHANGE_LOW_RANK if low_rank else H_CHANGE) * h and \
+                not rescale:
+            cause = R_STEP_CHANGE
+        else:
+            cause = -1
+    refactor = cause >= 0
+    fast = low_rank or rescale       # the fast tangent is assembled at the first iterate
+    if rescale and meta[6] == sig and abs(h - meta[5]) <= H_CHANGE * h and \
+            (meta[7] < FAST_REUSE or not active):
+        fast = False                     # same step and contacts: the kept matrix serves
     r, rp, qn, an, vn = W.r, W.rp, W.qn, W.an, W.vn
     prev = np.inf
     for it in range(1, max_iter + 1):
         if reuse == 0:
             refactor = True
+            cause = R_FULL_NEWTON
         for i in range(n):
             qn[i] = q[i] + dq[i]
             an[i] = (dq[i] - base[i]) / bh2
             vn[i] = v_base[i] + gh * an[i]
-        assemble(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged, command, r, LU,
-                 refactor, P.coupled)
-        if n_c > 0:
-            add_contacts(P, W, qn, vn, bh2, gh, r, LU, refactor)
+        if low_rank:         # structure into LU, contacts and latch stops into L.J
+            fast = fast or refactor
+            assemble_structure(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged,
+                               command, r, LU, refactor, P.coupled)
+            if fast:
+                clear_fast(L)
+                add_latch_tangent(P, W, qn, bh2, gh, L.J)
+            if n_c > 0:
+                add_contacts(P, W, qn, vn, bh2, gh, r, L.J, fast)
+        elif rescale:        # structure kept as components, recombined at this h
+            fast = fast or refactor
+            assemble_structure(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged,
+                               command, r, LU, refactor, P.coupled)
+            if refactor:
+                _split(P, W, qn, vn, an, bh2, gh, theta_ref, yaw_ref[0], engaged, command, LU,
+                       L)
+            elif fast:
+                rescaled_matrix(L, P.kl, P.ku, bh2, gh, LU)
+            if fast:
+                add_latch_tangent(P, W, qn, bh2, gh, LU)
+            if n_c > 0:
+                add_contacts(P, W, qn, vn, bh2, gh, r, LU, fast)
+        else:
+            assemble(P, W, qn, vn, an, mu, bh2, gh, theta_ref, yaw_ref[0], engaged, command, r,
+                     LU, refactor, P.coupled)
+            if n_c > 0:
+                add_contacts(P, W, qn, vn, bh2, gh, r, LU, refactor)
         fresh = refactor
-        if refactor:
+        fast_now = fast
+        ok = True
+        if refactor or (rescale and fast):
             ok = band_lu(LU, P.kl, P.ku, piv)
             counters[FACTORIZATIONS] += 1
-            if not ok:
-                meta[0] = 0.0
-                counters[FAILED] += 1
-                counters[ITERATIONS] += it
-                return -it
-            meta[0], meta[1], meta[2], meta[3] = 1.0, 0.0, h, sig
+            if refactor:
+                counters[cause] += 1
+                meta[0], meta[1], meta[2], meta[3], meta[4] = 1.0, 0.0, h, sig, 0.0
+            else:
+                counters[CONTACT_UPDATES] += 1
+            meta[5], meta[6], meta[7] = h, sig, 0.0
+            if ok and low_rank:
+                structure_columns(LU, P.kl, P.ku, piv, L)
             refactor = False
+        if rescale:
+            fast = False
+        if ok and fast:
+            ok = update_capacitance(L)
+            counters[CONTACT_UPDATES] += 1
+            fast = False
+        if not ok:
+            meta[0] = 0.0
+            counters[FAILED] += 1
+            counters[ITERATIONS] += it
+            return -it
         for i in range(N):
             rp[P.pos[i]] = -r[i]
         band_solve(LU, P.kl, P.ku, piv, rp)
+        if low_rank:
+            low_rank_solve(L, rp)
         counters[SOLVES] += 1
         nrm = 0.0
         finite = True
@@ -175,18 +263,40 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             for i in range(m):
                 lam[i] = mu[i] / bh2
             meta[1] += 1.0
+            meta[7] += 1.0
             if it > ITER_STALE:
-                meta[1] = max(meta[1], float(reuse))     # stale: refactor at the next step
+                meta[4] = 1.0                            # stale: refactor at the next step
             counters[STEPS] += 1
             counters[ITERATIONS] += it
             return it
         if reuse > 0 and not fresh and nrm > RHO_REFRESH * prev:
-            refactor = True
+            if (low_rank or rescale) and not fast_now:
+                fast = True      # first the fast tangent at this iterate, then the structure
+            else:
+                refactor = True
+                cause = R_CONTRACTION
         prev = nrm
     meta[0] = 0.0
     counters[FAILED] += 1
     counters[ITERATIONS] += max_iter
     return -max_iter
+
+
+@jit
+def _split(P, W, q, v, a, bh2, gh, theta_ref, yaw_ref, engaged, command, J, L):
+    """The components of the structure J assembled at (bh2, gh) (``low_rank.split_structure``):
+    the index-1 matrix, the velocity tangent (zero without panel damping and PD control:
+    then no assembly) and the rest."""
+    index1_matrix(P, q, L.A)
+    if P.damp != 0.0 or P.hub_par[0] != 0.0:
+        zero = L.z0[:P.m]
+        assemble_structure(P, W, q, v, a, zero, 0.0, 1.0, theta_ref, yaw_ref, engaged, command,
+                           W.rp, L.D, True, P.coupled)
+        N = J.shape[0]
+        for i in range(N):
+            for j in range(N):
+                L.D[i, j] -= L.A[i, j]
+    split_structure(J, P.kl, P.ku, bh2, gh, L)
 
 
 @jit
