@@ -27,8 +27,9 @@ LATCH_SOON = {'joint_1.latch_angle': 0.05, 'joint_k.latch_angle': 0.08, 'joint_1
 # The backends are compared at the error tolerance of the flexible scenarios: at
 # rigid_clearance's 1e-11 m the accept/reject decisions of the step control sit at the
 # round-off level of the error estimate, and two orders of floating-point operations take
-# different step sequences (the step counts differ by a few in 850 over 0.1 s).
-COARSE = {'solver.error_tolerance': 1e-7}
+# different step sequences (the step counts differ by a few in 850 over 0.1 s); its Newton
+# tolerance 1e-13 likewise makes the iteration counts round-off sensitive.
+COARSE = {'solver.error_tolerance': 1e-7, 'solver.tolerance': 1e-10}
 
 
 @pytest.fixture(scope='module', autouse=True)
