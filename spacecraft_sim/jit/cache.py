@@ -3,8 +3,8 @@ kernel source file.
 
 numba (0.68) keys its on-disk cache of a function by the hash of the one file that
 defines it. A compiled kernel also contains the njit functions it calls from other files
-(``kernels.advance_controlled`` calls ``kernel_clearance.add_contacts``) and the module
-constants it reads from them (``stepping.GROW``): after an edit or an upgrade of only such
+(``stepping.advance_controlled`` calls ``contact.add_contacts``) and the module
+constants it reads from them (``step_control.GROW``): after an edit or an upgrade of only such
 a file, numba would load the stale machine code. So the cache directory itself carries
 the hash of all of KERNEL_SOURCES (and the numba version): any change compiles afresh.
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from spacecraft_sim import jit
 from spacecraft_sim.solver.base import Integrator, Options
-from spacecraft_sim.solver.compiled import loop, outputs
+from spacecraft_sim.solver.compiled import loop, outputs, stepping
 from spacecraft_sim.solver.compiled.arrays import (band_ordering, build_arrays,
                                                    contacts_from_arrays, contacts_to_arrays,
                                                    matrix_pattern)
@@ -40,7 +40,8 @@ def _kernels(backend: str) -> tuple[dict, bool]:
         log.warning('solver.backend = numba: numba is not installed; running the step loop '
                     'interpreted (slow)')
         backend = 'interpreted'
-    mods = {name: outputs if name == 'output_values' else loop for name in _ENTRY_POINTS}
+    mods = {'advance': stepping, 'advance_controlled': stepping, 'generalized_force': loop,
+            'output_values': outputs}
     if backend == 'interpreted':
         return {name: jit.interpreted(getattr(mods[name], name)) for name in _ENTRY_POINTS}, True
     return {name: getattr(mods[name], name) for name in _ENTRY_POINTS}, False

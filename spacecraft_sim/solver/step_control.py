@@ -1,5 +1,5 @@
 """Local-error step control through clearance-joint impacts: the constants of the
-controller run by :func:`spacecraft_sim.solver.compiled.loop.advance_controlled`.
+controller run by :func:`spacecraft_sim.solver.compiled.stepping.advance_controlled`.
 
 Contact at K ~ 1e11 N/m^1.5 lasts a fraction of a millisecond, about one step of
 dt = 2e-4 s, and the journal chatters in its clearance: a fixed step resolves neither the

@@ -47,7 +47,7 @@ MEAN_FIRST = 2000        # yaw mean over samples i = 2000..2400 (t = 20.00..24.0
 SCENARIOS = ('rigid_ideal', 'flexible_ideal', 'rigid_clearance', 'flexible_clearance')
 CASES = {}
 # the settings of the capture where a scenario file has changed since
-CAPTURED = {'rigid_clearance': {'solver.error_tolerance': 1e-7}}
+CAPTURED = {'rigid_clearance': {'solver.error_tolerance': 1e-7, 'solver.tolerance': 1e-10}}
 for _sc in SCENARIOS:
     CASES[_sc] = (_sc, dict(CAPTURED.get(_sc, {})))
     CASES[_sc + '_pd'] = (_sc, {**CAPTURED.get(_sc, {}), 'control.mode': 'pd'})

@@ -86,14 +86,15 @@ def test_state_assignment_writes_into_the_step_loop_arrays():
 
 def test_warm_up_compiles_every_entry_point_the_shipped_configs_use():
     pytest.importorskip('numba')
-    from spacecraft_sim.solver.compiled import loop
+    from spacecraft_sim.solver.compiled import loop, stepping
     warm_up()
-    names = ('advance', 'advance_controlled', 'generalized_force')
-    before = {n: len(getattr(loop, n).signatures) for n in names}
+    kernels = {'advance': stepping, 'advance_controlled': stepping, 'generalized_force': loop}
+    names = tuple(kernels)
+    before = {n: len(getattr(kernels[n], n).signatures) for n in names}
     assert all(before.values())
     for path in sorted(glob.glob('config/*.yaml')):
         for over in ({}, {'control.mode': 'pd'}):
             sim = Simulation(load_config(path, over))
             sim.advance(0.002)
             sim.outputs()
-    assert {n: len(getattr(loop, n).signatures) for n in names} == before
+    assert {n: len(getattr(kernels[n], n).signatures) for n in names} == before
