@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from spacecraft_sim.jit import jit
 from spacecraft_sim.model.laws import cable_loop_torque, latch_potential
 from spacecraft_sim.solver.compiled.assemble import (_add, _direction, assemble_structure,
@@ -68,7 +70,7 @@ def output_values(P, W, q, v, theta_ref, yaw_ref, engaged, command, J, piv, sol,
     # Q at a = 0, mu = 0 (r = [-Q; Phi])
     assemble_structure(P, W, q, v, an, mu, 1.0, 0.0, theta_ref, yaw_ref, engaged, command, r, J,
                        False, P.coupled)
-    hub_s0, hub_s1, hub_s2, hub_s3 = -r[0], -r[1], -r[2], -r[3]    # structural Q, hub
+    hub_s = r[:4].copy()                   # minus the structural Q on the hub coordinates
     if P.cl_pos.shape[0] > 0:
         add_contacts(P, W, q, v, 1.0, 0.0, r, J, False)
     for i in range(n):
@@ -103,40 +105,22 @@ def output_values(P, W, q, v, theta_ref, yaw_ref, engaged, command, J, piv, sol,
     ddx, ddy = direction_at(v, P.dir_idx[0], 0)
     out[0] = hub_yaw(P, q, yaw_ref)
     out[1] = (dx * ddy - dy * ddx) / (dx * dx + dy * dy)
-    qh0, qh1, qh2, qh3 = 0.0, 0.0, 0.0, 0.0
+    qh = np.zeros(4)                       # generalized forces on the hub coordinates
     for c in range(8):
         col = W.gcol[0, c]
         if 0 <= col < 4:
-            w = W.gval[0, c] * W.tau[0]
-            if col == 0:
-                qh0 += w
-            elif col == 1:
-                qh1 += w
-            elif col == 2:
-                qh2 += w
-            else:
-                qh3 += w
+            qh[col] += W.gval[0, c] * W.tau[0]
     for row in range(len(P.B_ptr) - 1):
         for p in range(P.B_ptr[row], P.B_ptr[row + 1]):
             col = P.B_idx[p]
             if col < 4:
-                w = -P.B_val[p] * mu[n_r + row]
-                if col == 0:
-                    qh0 += w
-                elif col == 1:
-                    qh1 += w
-                elif col == 2:
-                    qh2 += w
-                else:
-                    qh3 += w
+                qh[col] -= P.B_val[p] * mu[n_r + row]
     # the contacts' part on the hub coordinates: total Q minus the structure's
-    qh0 += -r[0] - hub_s0
-    qh1 += -r[1] - hub_s1
-    qh2 += -r[2] - hub_s2
-    qh3 += -r[3] - hub_s3
-    out[3] = qh0 + qh2
-    out[4] = qh1 + qh3
-    out[5] = -dy * qh2 + dx * qh3
+    for k in range(4):
+        qh[k] += -r[k] + hub_s[k]
+    out[3] = qh[0] + qh[2]
+    out[4] = qh[1] + qh[3]
+    out[5] = -dy * qh[2] + dx * qh[3]
     # cable loop torque of joint 2
     ccl = W.theta_new
     ccl[:] = 0.0
