@@ -4,8 +4,8 @@
 # dt is the largest step; the error-controlled stepping (solver.step_control) refines it
 # through impacts. The error tolerance 1e-11 m resolves the ~50 impacts of the first second
 # against the independent free-body reference (docs/validation.md: pre-latch joint angles
-# within 3.6e-5 rad, against 1.5e-4 rad at 1e-7 m). It costs 6x the steps over 24 s (770k
-# against 123k: the post-latch rattle) and 3.4x the wall time. Newton
+# within 3.6e-5 rad, against 1.5e-4 rad at 1e-7 m). It costs 6-8x the steps over 24 s (the
+# post-latch rattle) and ~10x the wall time (docs/performance/accuracy_rigid.md). Newton
 # stops at |dx| <= 1e-13 (1 + |q|) m: at the default 1e-10, above the error tolerance, its
 # residuals random-walk the angular momentum to ~6e-4 kg m^2/s over the rattle's steps
 # (2.4e-6 at 1e-13, with a third fewer steps).
