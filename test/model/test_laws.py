@@ -302,5 +302,6 @@ def test_every_law_is_tested():
               'angle_hessian', 'step', 'bistop', 'latch_torque', 'latch_engages',
               'spring_torque', 'cable_loop_torque', 'pd_torque', 'penetration', 'onset_rate',
               'onset_accept', 'normal_force', 'friction_ramp', 'friction_coefficient',
-              'contact_law'}
+              'contact_law',
+              'latch_potential'}          # test_mechanisms.py: the work of the weighted stop
     assert set(NAMES) <= tested | {'jit'}

@@ -77,9 +77,13 @@ def test_c6_needs_more_than_the_bin_width():
     assert 'bin width' in why and 'whole run' not in why
 
 
-def test_c2_unresolved_when_the_companion_moves_the_margin():
+def test_c2_unresolved_when_the_companion_moves_the_margin(tmp_path, monkeypatch, request):
     """Clearance yaw larger by 3e-5 rad: holds when the companions agree to 1e-6 rad, not
-    resolved when they move the margin by 2e-5 rad."""
+    resolved when they move the margin by 2e-5 rad (no reference ensemble: its spread would
+    floor the uncertainty)."""
+    monkeypatch.setattr(verdicts, 'REFERENCE_DIR', tmp_path)
+    verdicts._ensemble.cache_clear()
+    request.addfinalizer(verdicts._ensemble.cache_clear)
     def pair(d_clear):
         return {'rigid_ideal': history(-0.058, latch=(10.50, 10.70)),
                 'rigid_clearance': history(-0.058 - d_clear, latch=(10.51, 10.71)),
@@ -123,6 +127,7 @@ def test_ensemble_spread_is_a_floor(tmp_path, monkeypatch):
         'latch_times': [{'std': 1e-4}, {'std': 2e-4}]}}))
     monkeypatch.setattr(verdicts, 'REFERENCE_DIR', tmp_path)
     verdicts._ensemble.cache_clear()
+    request.addfinalizer(verdicts._ensemble.cache_clear)
     try:
         assert verdicts.ensemble_std('rigid_clearance', 'yaw_mean_20_24') == 2e-5
         assert verdicts.ensemble_std('rigid_clearance', 'latch_times', 1) == 2e-4
