@@ -118,7 +118,7 @@ def test_window_figures_of_a_sinusoid():
     assert metrics.win_amp(h) == pytest.approx(2e-4, rel=1e-3)
 
 
-def test_ensemble_spread_is_a_floor(tmp_path, monkeypatch):
+def test_ensemble_spread_is_a_floor(tmp_path, monkeypatch, request):
     """A committed ensemble whose 20-24 s mean yaw spreads by 2e-5 rad makes a 3e-5 rad
     margin unresolved even when the companions agree."""
     import json
