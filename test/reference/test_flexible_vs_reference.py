@@ -110,6 +110,7 @@ def full_pair():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)       # the n = 4 reference over 24 s: ~10 min under load
 def test_latch_times_agree(full_pair):
     ours, ref = full_pair
     diff = np.abs(np.array(ours['latch_times']) - np.array(ref['latch_times']))
@@ -118,6 +119,7 @@ def test_latch_times_agree(full_pair):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)       # the n = 4 reference over 24 s: ~10 min under load
 def test_pre_latch_angles_agree(full_pair):
     ours, ref = full_pair
     for fc, bound in zip(CUTOFFS, BOUND_PRE):
@@ -127,6 +129,7 @@ def test_pre_latch_angles_agree(full_pair):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)       # the n = 4 reference over 24 s: ~10 min under load
 def test_post_latch_yaw_oscillation_agrees(full_pair):
     ours, ref = full_pair
     got, want = window_fit(ours), window_fit(ref)

@@ -8,9 +8,10 @@ case advanced with sim.advance(i * 0.01), i = 1, 2, ...
 
 Fast tests: q after 1.0 s (ideal joints) or after each of 0.01..0.05 s (clearance joints)
 to 1e-12 m. Slow tests (24 s): latch times and the mean of yaw over the samples
-t = 20.00..24.00 s (401 samples); to 1e-9 s / 1e-9 rad for ideal joints, 1e-4 s / 1e-6 rad
-for clearance joints (error-controlled stepping through impacts may legitimately move by
-round-off-amplified amounts there).
+t = 20.00..24.00 s (401 samples); to 1e-9 s / 1e-9 rad for ideal joints; for clearance
+joints, where round-off differences grow through the chaotic rattle, within the reference
+ensemble's spread (see the test). Scenario files changed since the capture are run at the
+captured settings (CAPTURED).
 """
 import json
 import math
@@ -116,12 +117,23 @@ def test_24s_latch_times_and_mean_yaw(case, reference):
     ref = reference[case]
     got = run_recipe(case, N_SAMPLES, mean_first=MEAN_FIRST)
     assert got['n_mean'] == ref['n_mean_samples'] == N_SAMPLES - MEAN_FIRST + 1
-    lt_tol, yaw_tol = (1e-9, 1e-9) if 'ideal' in case else (1e-4, 1e-6)
+    if 'ideal' in case:
+        lt_tol, yaw_tol = np.array([1e-9, 1e-9]), 1e-9
+    else:
+        # After latching the impact sequence is chaotic: reordered floating-point operations
+        # (the same equations) grow to the reference ensemble's spread. Joint 2 latches
+        # first, before the rattle (1e-4 s); joint 1 latches inside joint 2's rattle and is
+        # ill-conditioned (the independent free-body reference moves 2.1 ms between its own
+        # tolerances): 5 ms. The 20-24 s mean yaw: three standard deviations of the
+        # ensemble (docs/reference/<case>.json).
+        summary = json.load(open(os.path.join(ROOT, 'docs', 'reference', f'{case}.json')))
+        lt_tol = np.array([5e-3, 1e-4])
+        yaw_tol = 3.0 * summary['summary']['yaw_mean_20_24']['std']
     lt_ref = _latch(ref['latch_times'])
     np.testing.assert_array_equal(np.isnan(got['latch_times']), np.isnan(lt_ref))
     ok = ~np.isnan(lt_ref)
-    d_lt = float(np.max(np.abs(got['latch_times'][ok] - lt_ref[ok]), initial=0.0))
+    d_lt = np.where(ok, np.abs(got['latch_times'] - lt_ref), 0.0)
     d_yaw = abs(got['mean_yaw'] - ref['mean_yaw_20_24'])
-    print(f'{case}: max |latch - ref| = {d_lt:.3e} s, |mean yaw - ref| = {d_yaw:.3e} rad')
-    assert d_lt <= lt_tol
+    print(f'{case}: |latch - ref| = {d_lt} s, |mean yaw - ref| = {d_yaw:.3e} rad')
+    assert np.all(d_lt <= lt_tol)
     assert d_yaw <= yaw_tol
