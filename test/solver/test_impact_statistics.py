@@ -4,14 +4,15 @@ same figures computed here from the state after every step.
 Fixed steps and one advance per step make every accepted state visible: the test re-derives
 impacts (episodes of penetration > 0), contact time, int F_n dt, int F_n^2 dt, the
 impulse of every impact (trapezoidal over the steps) and the peak; and, for the latch stops,
-the first stop contact (|theta - theta_L| > gap after engagement) with the stop torque
-written anew from shared/model-spec.md (ADAMS STEP and BISTOP, Eq. 5) from the numpy
-model's joint angles and rates.
+the first stop contact (|theta - theta_L| > gap after engagement) with the stop torque of
+the independent oracle (test/reference/oracle_model.py: ADAMS STEP and BISTOP of
+shared/model-spec.md, Eq. 5) from the numpy model's joint angles and rates.
 """
 import math
 
 import numpy as np
 import pytest
+from oracle_model import latch_torque as stop_torque     # the spec's law, written anew
 
 from spacecraft_sim.config import load_config
 from spacecraft_sim.simulation import Simulation
@@ -19,28 +20,6 @@ from spacecraft_sim.simulation import Simulation
 LATCH_SOON = {'joint_1.latch_angle': 0.05, 'joint_k.latch_angle': 0.08,
               'joint_1.spring_stiffness': 40.0, 'joint_k.spring_stiffness': 7.5}
 DT, T_END = 1e-4, 0.3
-
-
-def _step(x, x0, h0, x1, h1):
-    if x <= x0:
-        return h0
-    if x >= x1:
-        return h1
-    s = (x - x0) / (x1 - x0)
-    return h0 + (h1 - h0) * s * s * (3 - 2 * s)
-
-
-def _stop_torque(theta, rate, theta_l, K=5e5, e=1.5, cmax=50.0, d=1e-3, gap=1e-3):
-    """tau_lock of model-spec (Mechanisms): STEP(theta, theta_L - 0.02, 0, theta_L - 0.01, 1)
-    * BISTOP(theta, rate, theta_L - gap, theta_L + gap, K, e, C_max, d)."""
-    lo, hi = theta_l - gap, theta_l + gap
-    if lo <= theta <= hi:
-        b = 0.0
-    elif theta < lo:
-        b = max(K * (lo - theta) ** e - rate * _step(theta, lo - d, cmax, lo, 0.0), 0.0)
-    else:
-        b = min(-K * (theta - hi) ** e - rate * _step(theta, hi, 0.0, hi + d, cmax), 0.0)
-    return _step(theta, theta_l - 0.02, 0.0, theta_l - 0.01, 1.0) * b
 
 
 @pytest.fixture(scope='module')
@@ -101,7 +80,7 @@ def test_first_latch_stop_contact_matches_the_stop_law(run):
         rate = np.array([r[4][j] for r in rows])
         latched = np.array([r[5][j] for r in rows])
         F = np.array([r[1][j] for r in rows])
-        tau = np.array([_stop_torque(a, b, theta_l) if e else 0.0
+        tau = np.array([stop_torque(a, b, theta_l) if e else 0.0
                         for a, b, e in zip(th, rate, latched)])
         in_stop = latched & (np.abs(th - theta_l) > 1e-3)
         s = int(np.argmax(in_stop))
