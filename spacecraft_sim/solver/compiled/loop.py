@@ -100,6 +100,16 @@ FAST_REUSE = 2          # rescale: steps a matrix with a contact in it is kept a
 
 
 @jit
+def _failed(meta, counters, it):
+    """A failed Newton try after ``it`` iterations: drop the kept factors, count it, and
+    return the failure code -it of :func:`newmark_step`."""
+    meta[0] = 0.0
+    counters[FAILED] += 1
+    counters[ITERATIONS] += it
+    return -it
+
+
+@jit
 def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap, theta_ref,
                  yaw_ref, engaged, command, LU, piv, meta, counters):
     """One Newmark-beta step of size h from the state (t, q, v, a, lam, ap); the state is
@@ -218,10 +228,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             counters[CONTACT_UPDATES] += 1
             fast = False
         if not ok:
-            meta[0] = 0.0
-            counters[FAILED] += 1
-            counters[ITERATIONS] += it
-            return -it
+            return _failed(meta, counters, it)
         for i in range(N):
             rp[P.pos[i]] = -r[i]
         band_solve(LU, P.kl, P.ku, piv, rp)
@@ -241,10 +248,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
             if not np.isfinite(rp[P.pos[n + i]]):
                 finite = False
         if not finite:
-            meta[0] = 0.0
-            counters[FAILED] += 1
-            counters[ITERATIONS] += it
-            return -it
+            return _failed(meta, counters, it)
         converged = nrm <= tol * (1.0 + qscale)
         if converged:
             t[0] = t[0] + h
@@ -271,10 +275,7 @@ def newmark_step(P, W, h, beta, gamma, tol, max_iter, reuse, t, q, v, a, lam, ap
                 refactor = True
                 cause = R_CONTRACTION
         prev = nrm
-    meta[0] = 0.0
-    counters[FAILED] += 1
-    counters[ITERATIONS] += max_iter
-    return -max_iter
+    return _failed(meta, counters, max_iter)
 
 
 @jit
